@@ -1,0 +1,24 @@
+"""
+The planning core: numpy and the standard library only, no ROS.
+
+Typical use::
+
+    from aaco_planner.core import GridMap, PlannerConfig, inflate, plan
+    grid = inflate(GridMap.from_occupancy(data, w, h, 0.05), robot_radius_m=0.3)
+    result = plan(grid, start_cell=(row, col), goal_cell=(row, col),
+                  config=PlannerConfig(seed=1))
+"""
+
+from .config import CONFIG_FIELDS, ConfigField, PlannerConfig, PRESETS, validation_problems
+from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidConfigError,
+                     InvalidMapError, NoPathError, PlanningError, StartOccupiedError,
+                     StartOutsideMapError)
+from .grid import DEFAULT_MAX_MAP_CELLS, GridMap
+from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
+
+__all__ = [
+    'CONFIG_FIELDS', 'ConfigField', 'PlannerConfig', 'PRESETS', 'validation_problems',
+    'GoalOccupiedError', 'GoalOutsideMapError', 'InvalidConfigError', 'InvalidMapError',
+    'NoPathError', 'PlanningError', 'StartOccupiedError', 'StartOutsideMapError',
+    'DEFAULT_MAX_MAP_CELLS', 'GridMap', 'PlanResult', 'STATUS_SUCCESS', 'STATUS_TIMEOUT',
+]

@@ -1,0 +1,271 @@
+"""
+Planner configuration: one table of fields, one validation routine, presets.
+
+:data:`CONFIG_FIELDS` is the single source of every tunable value (type,
+default, range, description).  :class:`PlannerConfig` is built from it, and
+the ROS layer builds its parameter descriptors from it too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+import math
+from typing import Any, NamedTuple
+
+from .errors import InvalidConfigError
+
+__all__ = ['ConfigField', 'CONFIG_FIELDS', 'PlannerConfig', 'PRESETS', 'ALGORITHMS',
+           'HEURISTICS', 'SMOOTHING_MODES']
+
+ALGORITHMS = ('aaco', 'aco', 'astar')
+HEURISTICS = ('goal', 'bidirectional', 'bidirectional_enhanced')
+SMOOTHING_MODES = ('exact', 'sampled', 'none')
+
+
+class ConfigField(NamedTuple):
+    """One tunable value: its type, default, inclusive range and meaning."""
+
+    name: str
+    type: type
+    default: Any
+    description: str
+    min: float | None = None
+    max: float | None = None
+    choices: tuple[str, ...] | None = None
+    #: True when ``min`` itself is not allowed (a strict lower bound).
+    min_exclusive: bool = False
+
+
+CONFIG_FIELDS: tuple[ConfigField, ...] = (
+    ConfigField('algorithm', str, 'aaco',
+                'aaco (A*-guided ACO), aco (traditional ACO) or astar (A* + smoothing only)',
+                choices=ALGORITHMS),
+    ConfigField('alpha', float, 1.0, 'pheromone exponent alpha', 0.0, 10.0),
+    ConfigField('beta', float, 7.0, 'heuristic exponent beta', 0.0, 20.0),
+    ConfigField('rho', float, 0.9, 'pheromone evaporation rate rho', 0.0, 1.0),
+    ConfigField('q', float, 1.0, 'pheromone deposit constant Q', 0.0, 1e6, min_exclusive=True),
+    ConfigField('ant_count', int, 50, 'ants per iteration M', 1, 1000),
+    ConfigField('max_iterations', int, 100, 'iteration limit', 1, 10000),
+    ConfigField('astar_init', bool, True,
+                'improvement 1: seed pheromone on the A* path (tau_astar) over tau_base'),
+    ConfigField('tau_base', float, 2.0, 'initial pheromone tau_0 on every edge',
+                0.0, 1e6, min_exclusive=True),
+    ConfigField('tau_astar', float, 15.0, 'initial pheromone on A* path edges (tau_0 + dtau_A)',
+                0.0, 1e6, min_exclusive=True),
+    ConfigField('heuristic', str, 'bidirectional_enhanced',
+                'improvement 2: goal = 1/d(j,E), bidirectional = 1/(d(S,j)+d(j,E)), '
+                'bidirectional_enhanced = 1/(w_start d(S,j) + w_goal d(j,E) + epsilon)^gamma',
+                choices=HEURISTICS),
+    ConfigField('w_start', float, 0.3, 'enhanced heuristic weight w1 on d(S,j)', 0.0, 100.0),
+    ConfigField('w_goal', float, 1.0, 'enhanced heuristic weight w2 on d(j,E)', 0.0, 100.0),
+    ConfigField('heuristic_epsilon', float, 1.0, 'enhanced heuristic offset epsilon [cells]',
+                0.0, 1e6),
+    ConfigField('gamma', float, 1.0, 'enhanced heuristic exponent gamma', 0.0, 10.0,
+                min_exclusive=True),
+    ConfigField('elite_weight', float, 2.0,
+                'improvement 4: elite deposit e*Q/L_best on the best path; 0 is off', 0.0, 1e3),
+    ConfigField('pruning_k', int, 5,
+                'improvement 5: keep the K allowed neighbours nearest the goal; 8 is off', 1, 8),
+    ConfigField('stagnation_limit', int, 10,
+                'stop after this many iterations without a shorter best path; 0 is off',
+                0, 10000),
+    ConfigField('smoothing', str, 'exact',
+                'improvement 3: line-of-sight shortcutting with the exact (every touched cell) '
+                'or the paper\'s sampled test, or none', choices=SMOOTHING_MODES),
+    ConfigField('los_sample_step', float, 0.5,
+                'sample spacing delta of the sampled line-of-sight test [cells]',
+                0.0, 10.0, min_exclusive=True),
+    ConfigField('goal_tolerance_m', float, 0.5,
+                'a blocked goal moves to the nearest free cell within this distance [m]',
+                0.0, 1e3),
+    ConfigField('start_escape_m', float, 0.5,
+                'a blocked start (e.g. inside inflation) escapes to the nearest free cell '
+                'within this distance [m]', 0.0, 1e3),
+    ConfigField('max_planning_time_s', float, 0.0,
+                'planning time budget [s]; when it runs out the best path so far is returned; '
+                '0 is no budget', 0.0, 3600.0),
+    ConfigField('seed', int, -1, 'random seed; -1 draws a fresh one per plan', -1, 2**31 - 1),
+    ConfigField('downsample_factor', int, 1,
+                'plan the colony on a grid coarser by this factor (a coarse cell is blocked '
+                'when any of its cells is); 1 is off', 1, 16),
+    ConfigField('corridor_radius_cells', int, 0,
+                'restrict the colony to cells within this distance of the A* path '
+                '[planning cells]; 0 is the whole map', 0, 100000),
+)
+
+_FIELD_BY_NAME = {f.name: f for f in CONFIG_FIELDS}
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """
+    An immutable, validated planner configuration.
+
+    Every field is described in :data:`CONFIG_FIELDS`.  Build one with keyword
+    arguments or from a preset with :meth:`preset`; both validate the whole
+    configuration and raise :class:`InvalidConfigError` with the reason.
+
+    Examples
+    --------
+    >>> PlannerConfig.preset('traditional').pruning_k
+    8
+    >>> PlannerConfig(beta=5.0).beta
+    5.0
+
+    """
+
+    algorithm: str = 'aaco'
+    alpha: float = 1.0
+    beta: float = 7.0
+    rho: float = 0.9
+    q: float = 1.0
+    ant_count: int = 50
+    max_iterations: int = 100
+    astar_init: bool = True
+    tau_base: float = 2.0
+    tau_astar: float = 15.0
+    heuristic: str = 'bidirectional_enhanced'
+    w_start: float = 0.3
+    w_goal: float = 1.0
+    heuristic_epsilon: float = 1.0
+    gamma: float = 1.0
+    elite_weight: float = 2.0
+    pruning_k: int = 5
+    stagnation_limit: int = 10
+    smoothing: str = 'exact'
+    los_sample_step: float = 0.5
+    goal_tolerance_m: float = 0.5
+    start_escape_m: float = 0.5
+    max_planning_time_s: float = 0.0
+    seed: int = -1
+    downsample_factor: int = 1
+    corridor_radius_cells: int = 0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            spec = _FIELD_BY_NAME[f.name]
+            object.__setattr__(self, f.name, _coerce(spec, getattr(self, f.name)))
+        self.validate()
+
+    def validate(self) -> None:
+        """
+        Check every range and the cross-field rules.
+
+        Raises
+        ------
+        InvalidConfigError
+            Naming the field, its value and the rule it breaks.
+
+        """
+        problems = validation_problems(self.as_dict())
+        if problems:
+            raise InvalidConfigError('; '.join(problems))
+
+    def as_dict(self) -> dict[str, Any]:
+        """Return the configuration as a plain ``{name: value}`` dict."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def replace(self, **changes: Any) -> PlannerConfig:
+        """Return a validated copy with ``changes`` applied."""
+        unknown = sorted(set(changes) - set(_FIELD_BY_NAME))
+        if unknown:
+            raise InvalidConfigError(f'unknown configuration field(s): {", ".join(unknown)}')
+        return replace(self, **changes)
+
+    @classmethod
+    def preset(cls, name: str, **overrides: Any) -> PlannerConfig:
+        """
+        Return a preset (``'aaco'`` or ``'traditional'``) with ``overrides`` applied.
+
+        Both presets use the paper's alpha 1, beta 7, rho 0.9, Q 1, 50 ants and
+        100 iterations.
+        """
+        if name not in PRESETS:
+            raise InvalidConfigError(
+                f'unknown preset {name!r}; choose one of {", ".join(sorted(PRESETS))}')
+        return cls(**{**PRESETS[name], **overrides})
+
+
+def _coerce(spec: ConfigField, value: Any) -> Any:
+    """Return ``value`` as the field's type, refusing lossy or wrong-typed values."""
+    if spec.type is bool:
+        if isinstance(value, bool):
+            return value
+        raise InvalidConfigError(f'{spec.name} must be a bool, got {value!r}')
+    if spec.type is str:
+        if isinstance(value, str):
+            return value
+        raise InvalidConfigError(f'{spec.name} must be a string, got {value!r}')
+    if isinstance(value, bool) or isinstance(value, str):
+        raise InvalidConfigError(f'{spec.name} must be a number, got {value!r}')
+    if spec.type is int:
+        if hasattr(value, '__index__'):
+            return int(value)
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        raise InvalidConfigError(f'{spec.name} must be an integer, got {value!r}')
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InvalidConfigError(f'{spec.name} must be a number, got {value!r}') from None
+
+
+def validation_problems(values: dict[str, Any]) -> list[str]:
+    """
+    Return every range and cross-field problem of a ``{name: value}`` dict.
+
+    Missing names take their defaults, so a partial dict can be checked.  An
+    empty list means the values are valid.  The ROS layer calls this for
+    ``ros2 param set`` and start-up parameters.
+    """
+    merged = {f.name: f.default for f in CONFIG_FIELDS}
+    merged.update(values)
+    problems = []
+    for spec in CONFIG_FIELDS:
+        value = merged[spec.name]
+        if spec.choices is not None:
+            if value not in spec.choices:
+                problems.append(
+                    f'{spec.name} = {value!r} is not one of {", ".join(spec.choices)}')
+            continue
+        if spec.type in (int, float) and not isinstance(value, bool):
+            number = float(value)
+            if not math.isfinite(number):
+                problems.append(f'{spec.name} = {value} must be finite')
+                continue
+            if spec.min is not None:
+                if spec.min_exclusive and number <= spec.min:
+                    problems.append(f'{spec.name} = {value} must be > {spec.min:g}')
+                elif number < spec.min:
+                    problems.append(f'{spec.name} = {value} must be >= {spec.min:g}')
+            if spec.max is not None and number > spec.max:
+                problems.append(f'{spec.name} = {value} must be <= {spec.max:g}')
+    # Cross-field rules.
+    if merged['astar_init'] and not merged['tau_astar'] >= merged['tau_base']:
+        problems.append(f'tau_astar = {merged["tau_astar"]} must be >= tau_base = '
+                        f'{merged["tau_base"]} (the A* path is reinforced, not penalised)')
+    if merged['heuristic'] == 'bidirectional_enhanced':
+        if merged['w_start'] + merged['w_goal'] <= 0.0:
+            problems.append('w_start + w_goal must be > 0 for bidirectional_enhanced')
+        if merged['heuristic_epsilon'] == 0.0 and merged['w_start'] == 0.0:
+            problems.append('heuristic_epsilon must be > 0 when w_start = 0 '
+                            '(eta would be infinite at the goal)')
+    if (merged['stagnation_limit'] and merged['max_iterations']
+            and merged['stagnation_limit'] > merged['max_iterations']):
+        problems.append(f'stagnation_limit = {merged["stagnation_limit"]} must be <= '
+                        f'max_iterations = {merged["max_iterations"]}')
+    return problems
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    'aaco': {},
+    'traditional': {
+        'algorithm': 'aco',
+        'astar_init': False,
+        'heuristic': 'goal',
+        'elite_weight': 0.0,
+        'pruning_k': 8,
+        'stagnation_limit': 0,
+        'smoothing': 'none',
+    },
+}

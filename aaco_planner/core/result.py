@@ -1,0 +1,90 @@
+"""The result of one plan."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ['PlanResult', 'STATUS_SUCCESS', 'STATUS_TIMEOUT']
+
+#: The plan ran to its stopping rule.
+STATUS_SUCCESS = 'success'
+#: ``max_planning_time_s`` ran out; the best path found so far is returned.
+STATUS_TIMEOUT = 'timeout'
+
+
+@dataclass(frozen=True, eq=False)
+class PlanResult:
+    """
+    A planned path with its statistics.
+
+    Cells are ``(row, col)`` integer pairs of the grid the plan was made on;
+    world points are ``(x, y)`` metres.  A result always carries a path: a
+    failed plan raises a :class:`~aaco_planner.core.errors.PlanningError`
+    instead.
+
+    Attributes
+    ----------
+    status : str
+        ``'success'`` or ``'timeout'`` (budget ran out, best path so far).
+    reason : str
+        One human-readable sentence on how the plan ended.
+    raw_cells : ndarray of intp, shape (N, 2)
+        The chosen 8-connected cell path, start first.
+    waypoints_cells : ndarray of intp, shape (K, 2)
+        The smoothed waypoints (a subsequence of ``raw_cells``).
+    waypoints_world : ndarray of float64, shape (K, 2)
+        The smoothed waypoints at cell centres [m].
+    length_cells, length_m : float
+        Length of the smoothed path [cells], [m].
+    raw_length_cells : float
+        Length of ``raw_cells`` [cells].
+    astar_length_cells : float or None
+        Length of the raw A* path [cells], when A* ran.
+    iterations : int
+        The iteration (1-based) at which the returned path's raw best was
+        first found; 0 when the A* path was returned.
+    iterations_run : int
+        Colony iterations executed.
+    best_length_per_iteration : ndarray of float64
+        Best raw length found so far, after each iteration [cells].
+    dead_ants : int
+        Ants that ended without reaching the goal, over all iterations.
+    time_astar_s, time_colony_s, time_smoothing_s, time_total_s : float
+        Wall time of each stage and of the whole plan [s].
+    start_cell, goal_cell : tuple of int
+        The cells planned between (after escape / goal tolerance moves).
+    requested_start_cell, requested_goal_cell : tuple of int
+        The cells asked for.
+    source : str
+        ``'astar'`` or ``'colony'``: which candidate was returned.
+    pheromone : ndarray of float64, shape (H, W), or None
+        Largest outgoing pheromone per cell after the last iteration.
+
+    """
+
+    status: str
+    reason: str
+    raw_cells: NDArray[np.intp]
+    waypoints_cells: NDArray[np.intp]
+    waypoints_world: NDArray[np.float64]
+    length_cells: float
+    length_m: float
+    raw_length_cells: float
+    astar_length_cells: float | None
+    iterations: int
+    iterations_run: int
+    best_length_per_iteration: NDArray[np.float64]
+    dead_ants: int
+    time_astar_s: float
+    time_colony_s: float
+    time_smoothing_s: float
+    time_total_s: float
+    start_cell: tuple[int, int]
+    goal_cell: tuple[int, int]
+    requested_start_cell: tuple[int, int]
+    requested_goal_cell: tuple[int, int]
+    source: str
+    pheromone: NDArray[np.float64] | None = field(default=None, repr=False)
