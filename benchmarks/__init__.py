@@ -1,0 +1,1 @@
+"""Benchmarks of aaco_planner (not installed with the package); see benchmarks/README.md."""
