@@ -6,7 +6,7 @@ Examples
 Plan on the bundled Nav2 warehouse map with a 0.3 m robot, in metres::
 
     MAP=$(python -c 'import aaco_planner.core.maps as m; print(m.bundled_map_path())')
-    aaco_plan "$MAP" --world --start -10 -20 --goal 10 20 --robot-radius 0.3 --json
+    aaco_plan "$MAP" --world --start -12.5 -20 --goal 10 20 --robot-radius 0.3 --json
 
 Plan a Moving AI scenario (cells are ``x`` = column, ``y`` = row as in ``.scen``)::
 

@@ -189,7 +189,7 @@ def _unquote(text: str, where: str) -> str:
 
 
 def parse_map_yaml(text: str, source: str = '<yaml>') -> dict[str, str | list[str]]:
-    """
+    r"""
     Parse the flat ``key: value`` YAML of a map_server map.
 
     Supports comments, blank lines, a leading ``---``, quoted or plain scalars
@@ -216,7 +216,7 @@ def parse_map_yaml(text: str, source: str = '<yaml>') -> dict[str, str | list[st
 
     Examples
     --------
-    >>> parse_map_yaml('image: m.pgm  # the picture\\norigin: [-1.5, 2, 0]\\n')
+    >>> parse_map_yaml('image: m.pgm  # the picture\norigin: [-1.5, 2, 0]\n')
     {'image': 'm.pgm', 'origin': ['-1.5', '2', '0']}
 
     """

@@ -1,0 +1,364 @@
+"""Tests of the aaco_plan command line and of the PNG plot."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from aaco_planner import cli
+from aaco_planner.core.config import CONFIG_FIELDS
+from aaco_planner.core.errors import InvalidConfigError
+from aaco_planner.core.grid import GridMap
+from aaco_planner.core.maps import bundled_map_path, load_map_server_yaml
+from aaco_planner.core.result import PlanResult
+
+REPO = Path(__file__).resolve().parents[1]
+
+# 11 x 11 Moving AI map: a wall at x = 5 with a one-cell gap at y = 5.
+GAP_MAP_ROWS = ['.....@.....' if y != 5 else '...........' for y in range(11)]
+# 7 x 7 map split in two by a full wall at x = 3.
+SPLIT_MAP_ROWS = ['...@...'] * 7
+
+
+def write_movingai(path: Path, rows: list[str]) -> Path:
+    """Write a Moving AI .map file."""
+    path.write_text(f'type octile\nheight {len(rows)}\nwidth {len(rows[0])}\nmap\n'
+                    + '\n'.join(rows) + '\n')
+    return path
+
+
+def run(argv, capsys):
+    """Run the CLI in-process; return (exit code, stdout, stderr)."""
+    code = cli.main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def run_json(argv, capsys):
+    """Run with --json and return (exit code, parsed stdout, stderr)."""
+    code, out, err = run(list(argv) + ['--json'], capsys)
+    lines = [line for line in out.splitlines() if line.strip()]
+    assert len(lines) == 1, out
+    return code, json.loads(lines[0]), err
+
+
+@pytest.fixture
+def gap_map(tmp_path):
+    return write_movingai(tmp_path / 'gap.map', GAP_MAP_ROWS)
+
+
+@pytest.fixture
+def small_yaml(tmp_path):
+    """A 10 x 8 map_server map at 0.5 m/cell, origin (-1, -2), black top-right block."""
+    pixels = np.full((8, 10), 254, dtype=np.uint8)
+    pixels[0:3, 7:10] = 0  # image top rows = OccupancyGrid rows 5..7
+    (tmp_path / 'small.pgm').write_bytes(b'P5\n10 8\n255\n' + pixels.tobytes())
+    path = tmp_path / 'small.yaml'
+    path.write_text('image: small.pgm\nresolution: 0.5\norigin: [-1.0, -2.0, 0.0]\n'
+                    'negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n')
+    return path
+
+
+# ---------------------------------------------------------------------------
+# --set parsing (needs no planner)
+
+
+def test_parse_set_options_types_every_field():
+    for spec in CONFIG_FIELDS:
+        text = {bool: 'true', int: '3', float: '2.5', str: 'x'}[spec.type]
+        value = cli.parse_set_options([f'{spec.name}={text}'])[spec.name]
+        assert type(value) is spec.type
+    assert cli.parse_set_options(['astar_init=False', 'beta=5', 'beta=6']) == {
+        'astar_init': False, 'beta': 6.0}
+
+
+@pytest.mark.parametrize('item, fragment', [
+    ('no_such_field=1', "unknown configuration field 'no_such_field'"),
+    ('ant_count', 'NAME=VALUE'),
+    ('ant_count=2.5', 'ant_count must be an integer'),
+    ('beta=high', 'beta must be a number'),
+    ('astar_init=1', 'use true or false'),
+])
+def test_parse_set_options_errors(item, fragment):
+    with pytest.raises(InvalidConfigError, match=fragment):
+        cli.parse_set_options([item])
+
+
+# ---------------------------------------------------------------------------
+# plotting (a hand-made result, no planner needed)
+
+
+def fake_result(grid: GridMap, cells) -> PlanResult:
+    cells = np.asarray(cells, dtype=np.intp)
+    steps = np.diff(cells, axis=0)
+    length = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
+    ends = cells[[0, -1]]
+    return PlanResult(
+        status='success', reason='test', raw_cells=cells, waypoints_cells=ends,
+        waypoints_world=grid.cells_to_world(ends), length_cells=length,
+        length_m=length * grid.resolution_m, raw_length_cells=length,
+        astar_length_cells=length, iterations=0, iterations_run=0,
+        best_length_per_iteration=np.zeros(0), dead_ants=0, time_astar_s=0.0,
+        time_colony_s=0.0, time_smoothing_s=0.0, time_total_s=0.0,
+        start_cell=tuple(cells[0]), goal_cell=tuple(cells[-1]),
+        requested_start_cell=tuple(cells[0]), requested_goal_cell=(0, 0), source='astar')
+
+
+def test_save_plan_png_on_the_bundled_warehouse_is_fast(tmp_path):
+    pytest.importorskip('matplotlib')
+    from aaco_planner.plotting import save_plan_png
+    grid = load_map_server_yaml(bundled_map_path()).to_grid()
+    inflated = grid.with_blocked(grid.blocked | np.roll(grid.blocked, 3, axis=1))
+    free = np.argwhere(~inflated.blocked)
+    result = fake_result(grid, [free[0], free[len(free) // 2], free[-1]])
+    out = tmp_path / 'warehouse.png'
+    started = time.perf_counter()
+    save_plan_png(out, grid, inflated, result, title='warehouse')
+    elapsed = time.perf_counter() - started
+    assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert elapsed < 5.0, f'{grid.width * grid.height} cells took {elapsed:.2f} s'
+
+
+def test_save_plan_png_colours(tmp_path):
+    mpl = pytest.importorskip('matplotlib')
+    from aaco_planner.plotting import save_plan_png
+    blocked = np.zeros((20, 30), dtype=bool)
+    blocked[:, 15] = True
+    grid = GridMap(blocked, 0.1, 0.0, 0.0)
+    inflated = grid.with_blocked(blocked | np.roll(blocked, 1, axis=1)
+                                 | np.roll(blocked, -1, axis=1))
+    out = tmp_path / 'p.png'
+    save_plan_png(out, grid, inflated, fake_result(grid, [(2, 2), (3, 3)]))
+    image = mpl.image.imread(str(out))
+    rgb = np.round(np.asarray(image, dtype=np.float64)[..., :3] * 255.0).astype(int)
+    colours = {tuple(px) for px in rgb.reshape(-1, 3).tolist()}
+    assert (255, 255, 255) in colours  # free
+    assert (0, 0, 0) in colours  # obstacle
+    assert (180, 180, 180) in colours  # inflation grey #b4b4b4
+    with pytest.raises(ValueError, match='shape'):
+        save_plan_png(out, grid, GridMap(np.zeros((3, 3), bool)), fake_result(grid, [(0, 0)]))
+
+
+def test_importing_cli_and_plotting_does_not_import_matplotlib():
+    code = ('import sys, aaco_planner.cli, aaco_planner.plotting; '
+            'sys.exit(int("matplotlib" in sys.modules))')
+    done = subprocess.run([sys.executable, '-c', code], cwd=REPO, timeout=60)
+    assert done.returncode == 0
+
+
+def test_save_plan_png_without_matplotlib(tmp_path, monkeypatch):
+    import builtins
+    from aaco_planner import plotting
+    real_import = builtins.__import__
+
+    def no_matplotlib(name, *args, **kwargs):
+        if name.startswith('matplotlib'):
+            raise ImportError(f'No module named {name!r}')
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, '__import__', no_matplotlib)
+    grid = GridMap(np.zeros((3, 3), bool))
+    with pytest.raises(RuntimeError, match=r"pip install 'aaco_planner\[plot\]'"):
+        plotting.save_plan_png(tmp_path / 'x.png', grid, grid, fake_result(grid, [(0, 0)]))
+    code = cli.main([str(write_movingai(tmp_path / 'g.map', GAP_MAP_ROWS)), '--start', '0', '0',
+                     '--goal', '1', '1', '--png', str(tmp_path / 'x.png')])
+    assert code == 2
+    assert not (tmp_path / 'x.png').exists()
+
+
+# ---------------------------------------------------------------------------
+# the CLI end to end (needs the planner)
+
+requires_planner = pytest.mark.skipif(
+    importlib.util.find_spec('aaco_planner.core.planner') is None,
+    reason='aaco_planner.core.planner not available yet')
+
+
+@requires_planner
+def test_json_fields_on_movingai_map(gap_map, capsys):
+    code, out, err = run_json([gap_map, '--start', 1, 1, '--goal', 9, 9, '--seed', 3], capsys)
+    assert code == 0, err
+    for key in ('status', 'reason', 'length_cells', 'length_m', 'raw_length_cells',
+                'iterations', 'time_s', 'waypoints_cells', 'path_world', 'iterations_run',
+                'dead_ants', 'source', 'goal_cell'):
+        assert key in out
+    assert out['status'] in ('success', 'timeout')
+    waypoints = out['waypoints_cells']
+    assert waypoints[0] == [1, 1] and waypoints[-1] == [9, 9]  # [x, y] like --start
+    # The only way through the wall is the gap at x = 5, y = 5.
+    assert [5, 5] in out['raw_path_cells']
+    # Moving AI grids: 1 m cells, origin 0, so a cell's centre is (x + 0.5, y + 0.5).
+    assert out['path_world'] == [[x + 0.5, y + 0.5] for x, y in waypoints]
+    assert out['length_m'] == pytest.approx(out['length_cells'])
+    assert out['length_cells'] <= out['raw_length_cells'] + 1e-9
+    assert out['length_cells'] >= math.dist((1, 1), (5, 5)) + math.dist((5, 5), (9, 9)) - 1e-9
+    assert out['time_s'] > 0.0
+    assert out['map_width'] == 11 and out['map_format'] == 'movingai'
+
+
+@requires_planner
+def test_human_summary(gap_map, capsys):
+    code, out, err = run([gap_map, '--start', 1, 1, '--goal', 9, 9, '--seed', 3], capsys)
+    assert code == 0, err
+    assert 'cells' in out and 'ms' in out and out.count('\n') >= 3
+    with pytest.raises(json.JSONDecodeError):
+        json.loads(out)
+
+
+@requires_planner
+def test_start_is_column_then_row(tmp_path, capsys):
+    # Row 0 (top line) is free except x = 1; --start 1 0 is that blocked cell.
+    rows = ['.@...'] + ['.....'] * 4
+    path = write_movingai(tmp_path / 'c.map', rows)
+    args = [path, '--goal', 4, 4, '--set', 'start_escape_m=0']
+    code, out, err = run_json(args + ['--start', 1, 0], capsys)
+    assert code == 2 and out['status'] == 'error' and out['code'] == 'start_occupied'
+    assert 'error' in err
+    code, out, err = run_json(args + ['--start', 0, 1], capsys)
+    assert code == 0, err
+    assert out['waypoints_cells'][0] == [0, 1]
+
+
+@requires_planner
+def test_seed_reproducible_and_set_changes_the_run(gap_map, capsys):
+    args = [gap_map, '--start', 0, 0, '--goal', 10, 10, '--seed', 7]
+    first = run_json(args, capsys)[1]
+    second = run_json(args, capsys)[1]
+    assert first['raw_path_cells'] == second['raw_path_cells']
+    assert first['seed'] == 7
+    limited = run_json(args + ['--set', 'max_iterations=2', '--set', 'stagnation_limit=0'],
+                       capsys)[1]
+    assert limited['iterations_run'] <= 2
+    astar = run_json(args + ['--set', 'algorithm=astar'], capsys)[1]
+    assert astar['source'] == 'astar' and astar['algorithm'] == 'astar'
+    assert astar['iterations_run'] == 0
+
+
+@requires_planner
+@pytest.mark.parametrize('algorithm', ['aaco', 'aco', 'astar'])
+def test_algorithm_choice(gap_map, capsys, algorithm):
+    code, out, err = run_json([gap_map, '--start', 0, 0, '--goal', 10, 10, '--seed', 1,
+                               '--algorithm', algorithm, '--set', 'max_iterations=5',
+                               '--set', 'stagnation_limit=0'], capsys)
+    assert code == 0, err
+    assert out['algorithm'] == algorithm
+    if algorithm == 'astar':
+        assert out['source'] == 'astar'
+
+
+@requires_planner
+def test_robot_radius_closes_the_gap(gap_map, capsys):
+    args = [gap_map, '--start', 1, 1, '--goal', 9, 9, '--seed', 1]
+    assert run_json(args + ['--robot-radius', 0.5], capsys)[0] == 0
+    code, out, err = run_json(args + ['--robot-radius', 1.0], capsys)
+    assert code == 3
+    assert out['status'] == 'error' and out['code'] == 'no_path'
+    assert err.startswith('aaco_plan: error: ')
+
+
+@requires_planner
+def test_no_path_exit_3(tmp_path, capsys):
+    path = write_movingai(tmp_path / 'split.map', SPLIT_MAP_ROWS)
+    code, out, err = run([path, '--start', 0, 0, '--goal', 6, 6], capsys)
+    assert code == 3
+    assert out == '' and 'aaco_plan: error' in err
+
+
+@requires_planner
+def test_world_coordinates_on_map_server_map(small_yaml, capsys):
+    # Cell (x, y) has its centre at (-1 + 0.5 (x + 0.5), -2 + 0.5 (y + 0.5)).
+    code, out, err = run_json([small_yaml, '--world', '--start', -0.9, -1.8,
+                               '--goal', 2.3, -0.6, '--seed', 2], capsys)
+    assert code == 0, err
+    assert out['waypoints_cells'][0] == [0, 0]
+    assert out['waypoints_cells'][-1] == [6, 2]
+    assert out['path_world'][0] == pytest.approx([-0.75, -1.75])
+    assert out['path_world'][-1] == pytest.approx([2.25, -0.75])
+    assert out['length_m'] == pytest.approx(out['length_cells'] * 0.5)
+    # Same plan in cell indices.
+    code, cells, err = run_json([small_yaml, '--start', 0, 0, '--goal', 6, 2, '--seed', 2],
+                                capsys)
+    assert code == 0, err
+    assert cells['waypoints_cells'] == out['waypoints_cells']
+
+
+@requires_planner
+def test_map_server_rows_are_y_up(small_yaml, capsys):
+    # The black block is the top-right of the image: x 7..9, y 5..7 of the grid.
+    args = ['--set', 'goal_tolerance_m=0', '--start', 0, 0]
+    code, out, _ = run_json([small_yaml, '--goal', 8, 6] + args, capsys)
+    assert code == 2 and out['code'] == 'goal_occupied'
+    code, out, err = run_json([small_yaml, '--goal', 8, 1] + args, capsys)
+    assert code == 0, err
+
+
+@requires_planner
+@pytest.mark.parametrize('argv, fragment', [
+    (['--start', 0, 0], '--goal'),
+    (['--start', 0, 0, '--goal', 'a', 1], 'integer cell indices'),
+    (['--start', 0, 0, '--goal', 1.5, 1], 'integer cell indices'),
+    (['--start', 0, 0, '--goal', 11, 3], 'outside'),
+    (['--start', -1, 0, '--goal', 3, 3], 'outside'),
+    (['--start', 0, 0, '--goal', 3, 3, '--set', 'bogus=1'], "unknown configuration field"),
+    (['--start', 0, 0, '--goal', 3, 3, '--set', 'ant_count=0'], 'ant_count'),
+    (['--start', 0, 0, '--goal', 3, 3, '--set', 'astar_init=yes'], 'true or false'),
+    (['--start', 0, 0, '--goal', 3, 3, '--robot-radius', -1], 'robot-radius'),
+    (['--start', 0, 0, '--goal', 3, 3, '--algorithm', 'dijkstra'], 'invalid choice'),
+    (['--start', 0, 0, '--goal', 3, 3, '--world', '--set', 'seed=-5'], 'seed'),
+])
+def test_bad_input_exit_2(gap_map, capsys, argv, fragment):
+    code, out, err = run([gap_map] + argv, capsys)
+    assert code == 2
+    assert fragment in err
+
+
+@requires_planner
+def test_bad_map_files_exit_2(tmp_path, capsys):
+    code, _, err = run([tmp_path / 'missing.yaml', '--start', 0, 0, '--goal', 1, 1], capsys)
+    assert code == 2 and 'not found' in err
+    other = tmp_path / 'm.txt'
+    other.write_text('x')
+    code, _, err = run([other, '--start', 0, 0, '--goal', 1, 1], capsys)
+    assert code == 2 and 'map format' in err
+    broken = tmp_path / 'b.map'
+    broken.write_text('type octile\nheight 1\nwidth 2\nmap\n.X\n')
+    code, _, err = run([broken, '--start', 0, 0, '--goal', 1, 0], capsys)
+    assert code == 2 and 'unknown terrain' in err
+
+
+@requires_planner
+def test_png_output(gap_map, tmp_path, capsys):
+    pytest.importorskip('matplotlib')
+    out_png = tmp_path / 'plan.png'
+    code, out, err = run([gap_map, '--start', 1, 1, '--goal', 9, 9, '--robot-radius', 0.5,
+                          '--png', out_png], capsys)
+    assert code == 0, err
+    assert out_png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    code, _, err = run([gap_map, '--start', 1, 1, '--goal', 9, 9,
+                        '--png', tmp_path / 'no_dir' / 'p.png'], capsys)
+    assert code == 2 and 'cannot write' in err
+
+
+@requires_planner
+def test_console_exit_codes_through_a_subprocess(tmp_path, gap_map):
+    split = write_movingai(tmp_path / 'split.map', SPLIT_MAP_ROWS)
+    env_cmd = [sys.executable, '-m', 'aaco_planner.cli']
+    ok = subprocess.run(env_cmd + [str(gap_map), '--start', '1', '1', '--goal', '9', '9',
+                                   '--json', '--algorithm', 'astar'],
+                        capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads(ok.stdout)['waypoints_cells'][-1] == [9, 9]
+    none = subprocess.run(env_cmd + [str(split), '--start', '0', '0', '--goal', '6', '6'],
+                          capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert none.returncode == 3
+    bad = subprocess.run(env_cmd + [str(split), '--start', '0'],
+                         capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert bad.returncode == 2 and 'usage' in bad.stderr
