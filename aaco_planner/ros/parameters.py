@@ -1,0 +1,382 @@
+"""
+The node's parameters: one table for declaration, validation and the docs.
+
+:data:`PARAMETERS` lists every ROS parameter of ``aaco_planner``.  The
+algorithm entries are built from :data:`aaco_planner.core.config.CONFIG_FIELDS`
+(so the ranges can never drift from the core); ``core_field`` names the
+:class:`~aaco_planner.core.config.PlannerConfig` field a parameter feeds when
+the ROS name differs (ROS names drop the unit suffix, the description states
+the unit).  The ROS-only entries (inflation, map interpretation, output and
+topic names) follow.
+
+The same table gives
+
+* :func:`declarations`: the ``(name, default, ParameterDescriptor)`` list for
+  ``Node.declare_parameters`` with ``FloatingPointRange``/``IntegerRange``
+  (``step`` 0) and the choices or strict bounds in ``additional_constraints``;
+* :func:`value_problem` and :func:`validation_problems`: per-value and
+  whole-set checks (types, finiteness, ranges, choices and the core's
+  cross-field rules), used by the node's on-set callback;
+* :func:`settings_from_values`: the immutable :class:`PlannerSettings`
+  snapshot a plan runs with;
+* :func:`markdown_table`: the README's parameter list
+  (``python -m aaco_planner.ros.parameters`` prints it).
+
+Types are strict, as rclpy's are: a double parameter needs a double value, so
+write ``beta: 5.0`` (not ``5``) in YAML and ``ros2 param set /aaco_planner
+beta 5.0``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import sys
+from typing import Any, Mapping, NamedTuple
+
+from aaco_planner.core.config import CONFIG_FIELDS
+from aaco_planner.core.config import PlannerConfig
+from aaco_planner.core.config import validation_problems as core_validation_problems
+from aaco_planner.core.grid import DEFAULT_MAX_MAP_CELLS
+
+__all__ = ['ParameterSpec', 'PARAMETERS', 'PARAMETER_BY_NAME', 'PlannerSettings',
+           'MAP_SETTINGS', 'declarations', 'descriptor', 'value_problem',
+           'validation_problems', 'settings_from_values', 'default_values', 'markdown_table']
+
+
+class ParameterSpec(NamedTuple):
+    """One ROS parameter: name, type, default, meaning, range and mutability."""
+
+    name: str
+    type: type
+    default: Any
+    description: str
+    min: float | None = None
+    max: float | None = None
+    choices: tuple[str, ...] | None = None
+    #: True when ``min`` itself is not allowed (a strict lower bound).
+    min_exclusive: bool = False
+    #: Read-only parameters can only be set at start-up.
+    read_only: bool = False
+    #: The PlannerConfig field this parameter feeds, or None for ROS-only ones.
+    core_field: str | None = None
+    #: True when an empty string is allowed (string parameters only).
+    allow_empty: bool = True
+
+
+#: Core fields whose ROS name drops the unit suffix.
+_ROS_NAME_OF_CORE_FIELD = {
+    'goal_tolerance_m': 'goal_tolerance',
+    'start_escape_m': 'start_escape',
+    'max_planning_time_s': 'max_planning_time',
+}
+
+
+def _core_parameters() -> tuple[ParameterSpec, ...]:
+    specs = []
+    for field in CONFIG_FIELDS:
+        specs.append(ParameterSpec(
+            name=_ROS_NAME_OF_CORE_FIELD.get(field.name, field.name),
+            type=field.type, default=field.default, description=field.description,
+            min=field.min, max=field.max, choices=field.choices,
+            min_exclusive=field.min_exclusive, read_only=False, core_field=field.name))
+    return tuple(specs)
+
+
+_ROS_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('robot_radius', float, 0.3,
+                  'obstacles are inflated by this radius before planning (a cell is blocked '
+                  'when its centre lies within the radius of an obstacle cell centre) [m]',
+                  0.0, 10.0),
+    ParameterSpec('occupied_threshold', int, 65,
+                  'OccupancyGrid values >= this are obstacles (0..100 scale)', 1, 100),
+    ParameterSpec('allow_unknown', bool, False,
+                  'plan through unknown (-1) cells; when false they are obstacles'),
+    ParameterSpec('path_resolution', float, 0.0,
+                  'spacing of the poses of the published Path [m]; 0 is the map resolution',
+                  0.0, 100.0),
+    ParameterSpec('publish_pheromone', bool, False,
+                  'publish the pheromone of the last plan on pheromone_topic (0..100)'),
+    ParameterSpec('max_map_cells', int, DEFAULT_MAX_MAP_CELLS,
+                  'larger maps (width x height) are refused before any allocation [cells]',
+                  1, 2**31 - 1, read_only=True),
+    ParameterSpec('map_subscribe_transient_local', bool, True,
+                  'subscribe to the map with transient-local durability (map_server); '
+                  'false for a volatile map publisher', read_only=True),
+    ParameterSpec('map_topic', str, 'map', 'nav_msgs/OccupancyGrid input',
+                  read_only=True, allow_empty=False),
+    ParameterSpec('initial_pose_topic', str, 'initialpose',
+                  'geometry_msgs/PoseWithCovarianceStamped start pose (RViz 2D Pose Estimate)',
+                  read_only=True, allow_empty=False),
+    ParameterSpec('pose_topic', str, '',
+                  'an extra PoseWithCovarianceStamped start-pose topic (e.g. amcl_pose); '
+                  'empty is none', read_only=True),
+    ParameterSpec('goal_topic', str, 'goal_pose',
+                  'geometry_msgs/PoseStamped goal (RViz 2D Goal Pose); plans from the latest '
+                  'start pose', read_only=True, allow_empty=False),
+    ParameterSpec('plan_topic', str, 'plan', 'nav_msgs/Path output (transient local, depth 1)',
+                  read_only=True, allow_empty=False),
+    ParameterSpec('inflated_map_topic', str, 'inflated_map',
+                  'nav_msgs/OccupancyGrid of the inflated map (transient local), for RViz',
+                  read_only=True, allow_empty=False),
+    ParameterSpec('pheromone_topic', str, 'pheromone_map',
+                  'nav_msgs/OccupancyGrid of the last plan\'s pheromone (transient local)',
+                  read_only=True, allow_empty=False),
+    ParameterSpec('make_plan_service', str, 'make_plan', 'nav_msgs/srv/GetPlan service',
+                  read_only=True, allow_empty=False),
+)
+
+#: Every parameter of the node, algorithm fields first.
+PARAMETERS: tuple[ParameterSpec, ...] = _core_parameters() + _ROS_PARAMETERS
+
+PARAMETER_BY_NAME: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
+
+#: Parameters that change how the received map is turned into the planning grid.
+MAP_SETTINGS = ('robot_radius', 'occupied_threshold', 'allow_unknown')
+
+_TYPE_NAMES = {bool: 'bool', int: 'integer', float: 'double', str: 'string'}
+
+if len(PARAMETER_BY_NAME) != len(PARAMETERS):  # pragma: no cover - a table bug
+    raise RuntimeError('duplicate parameter names in PARAMETERS')
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """
+    The immutable settings one plan runs with.
+
+    Attributes
+    ----------
+    config : PlannerConfig
+        The algorithm configuration.
+    robot_radius_m : float
+        Inflation radius [m].
+    occupied_threshold : int
+        OccupancyGrid values at or above it are obstacles.
+    allow_unknown : bool
+        Unknown cells are free when true.
+    path_resolution_m : float
+        Pose spacing of the published Path [m]; 0 is the map resolution.
+    publish_pheromone : bool
+        Whether the pheromone of each plan is published.
+    max_map_cells : int
+        Largest accepted map [cells].
+    values : mapping
+        Every parameter value by ROS name.
+
+    """
+
+    config: PlannerConfig
+    robot_radius_m: float
+    occupied_threshold: int
+    allow_unknown: bool
+    path_resolution_m: float
+    publish_pheromone: bool
+    max_map_cells: int
+    values: Mapping[str, Any]
+
+    def map_key(self) -> tuple[float, int, bool]:
+        """Return the settings that decide the planning grid of a map."""
+        return (self.robot_radius_m, self.occupied_threshold, self.allow_unknown)
+
+
+def _format_bound(value: float) -> str:
+    return f'{value:g}'
+
+
+def _constraints(spec: ParameterSpec) -> str:
+    parts = []
+    if spec.choices is not None:
+        parts.append('one of: ' + ', '.join(spec.choices))
+    if spec.min is not None and spec.max is not None:
+        low = '(' if spec.min_exclusive else '['
+        if spec.type is int:
+            parts.append(f'range {low}{int(spec.min)}, {int(spec.max)}]')
+        else:
+            parts.append(f'range {low}{_format_bound(spec.min)}, {_format_bound(spec.max)}]')
+    if spec.type is str and not spec.allow_empty:
+        parts.append('not empty')
+    if spec.read_only:
+        parts.append('read-only (set at start-up)')
+    return '; '.join(parts)
+
+
+def descriptor(spec: ParameterSpec):
+    """
+    Return a fresh ``ParameterDescriptor`` for ``spec``.
+
+    Ranges are inclusive ``FloatingPointRange``/``IntegerRange`` with ``step``
+    0; a strict lower bound is stated in ``additional_constraints`` and
+    enforced by :func:`value_problem`.
+    """
+    from rcl_interfaces.msg import FloatingPointRange
+    from rcl_interfaces.msg import IntegerRange
+    from rcl_interfaces.msg import ParameterDescriptor
+    from rcl_interfaces.msg import ParameterType
+
+    types = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+             float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+    desc = ParameterDescriptor(name=spec.name, type=types[spec.type],
+                               description=spec.description,
+                               additional_constraints=_constraints(spec),
+                               read_only=spec.read_only)
+    if spec.type is float and spec.min is not None and spec.max is not None:
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.min), to_value=float(spec.max), step=0.0)]
+    elif spec.type is int and spec.min is not None and spec.max is not None:
+        desc.integer_range = [IntegerRange(
+            from_value=int(spec.min), to_value=int(spec.max), step=0)]
+    return desc
+
+
+def declarations() -> list[tuple[str, Any, Any]]:
+    """Return ``[(name, default, ParameterDescriptor), ...]`` for ``declare_parameters``."""
+    return [(spec.name, spec.default, descriptor(spec)) for spec in PARAMETERS]
+
+
+def default_values() -> dict[str, Any]:
+    """Return ``{name: default}`` for every parameter."""
+    return {spec.name: spec.default for spec in PARAMETERS}
+
+
+def value_problem(name: str, value: Any) -> str | None:
+    """
+    Check one value against its table entry (type, finiteness, range, choices).
+
+    Returns
+    -------
+    str or None
+        A sentence naming the parameter, the value and the rule, or None when
+        the value is fine.  Unknown names are a problem too.
+
+    """
+    spec = PARAMETER_BY_NAME.get(name)
+    if spec is None:
+        return f'unknown parameter {name!r}'
+    expected = _TYPE_NAMES[spec.type]
+    if spec.type is bool:
+        ok = isinstance(value, bool)
+    elif spec.type is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif spec.type is float:
+        ok = isinstance(value, float)
+    else:
+        ok = isinstance(value, str)
+    if not ok:
+        hint = ''
+        if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
+            hint = f' (write {value}.0)'
+        return f'{name} must be a {expected}, got {value!r}{hint}'
+    if spec.choices is not None and value not in spec.choices:
+        return f'{name} = {value!r} is not one of {", ".join(spec.choices)}'
+    if spec.type is str:
+        if not spec.allow_empty and not value:
+            return f'{name} must not be empty'
+        return None
+    if spec.type in (int, float):
+        if not math.isfinite(value):
+            return f'{name} = {value} must be finite'
+        if spec.min is not None:
+            if spec.min_exclusive and value <= spec.min:
+                return f'{name} = {value} must be > {_format_bound(spec.min)}'
+            if value < spec.min:
+                return f'{name} = {value} must be >= {_format_bound(spec.min)}'
+        if spec.max is not None and value > spec.max:
+            return f'{name} = {value} must be <= {_format_bound(spec.max)}'
+    return None
+
+
+def _core_values(values: Mapping[str, Any]) -> dict[str, Any]:
+    return {spec.core_field: values[spec.name] for spec in PARAMETERS
+            if spec.core_field is not None and spec.name in values}
+
+
+def validation_problems(values: Mapping[str, Any]) -> list[str]:
+    """
+    Return every problem of a ``{name: value}`` set (empty when it is valid).
+
+    Names missing from ``values`` take their defaults.  Each value is checked
+    with :func:`value_problem`; when all pass, the core's cross-field rules
+    (:func:`aaco_planner.core.config.validation_problems`) are checked too.
+    """
+    problems = [problem for name, value in values.items()
+                if (problem := value_problem(name, value)) is not None]
+    if problems:
+        return problems
+    merged = {**default_values(), **values}
+    return core_validation_problems(_core_values(merged))
+
+
+def settings_from_values(values: Mapping[str, Any]) -> PlannerSettings:
+    """
+    Build the immutable settings snapshot from ``{name: value}``.
+
+    Missing names take their defaults.
+
+    Raises
+    ------
+    aaco_planner.core.errors.InvalidConfigError
+        If the values are not valid (see :func:`validation_problems`).
+
+    """
+    from aaco_planner.core.errors import InvalidConfigError
+
+    problems = validation_problems(values)
+    if problems:
+        raise InvalidConfigError('; '.join(problems))
+    merged = {**default_values(), **values}
+    config = PlannerConfig(**_core_values(merged))
+    return PlannerSettings(
+        config=config,
+        robot_radius_m=float(merged['robot_radius']),
+        occupied_threshold=int(merged['occupied_threshold']),
+        allow_unknown=bool(merged['allow_unknown']),
+        path_resolution_m=float(merged['path_resolution']),
+        publish_pheromone=bool(merged['publish_pheromone']),
+        max_map_cells=int(merged['max_map_cells']),
+        values=_FrozenDict(merged),
+    )
+
+
+class _FrozenDict(dict):
+    """A dict that refuses changes (the snapshot must stay as it was)."""
+
+    def _refuse(self, *args: Any, **kwargs: Any) -> None:
+        raise TypeError('parameter snapshots are immutable')
+
+    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = _refuse
+
+
+def _markdown_default(spec: ParameterSpec) -> str:
+    value = spec.default
+    if isinstance(value, bool):
+        return f'`{str(value).lower()}`'
+    if isinstance(value, str):
+        return f"`'{value}'`" if value else "`''`"
+    return f'`{value!r}`'
+
+
+def markdown_table() -> str:
+    """
+    Return the parameter list as a Markdown table (the README's copy).
+
+    Columns: name, type, default, range or choices, description.
+    """
+    lines = ['| name | type | default | range / choices | description |',
+             '| --- | --- | --- | --- | --- |']
+    for spec in PARAMETERS:
+        description = spec.description.replace('|', '\\|')
+        constraints = _constraints(spec).replace('|', '\\|')
+        lines.append(f'| `{spec.name}` | {_TYPE_NAMES[spec.type]} | {_markdown_default(spec)} '
+                     f'| {constraints} | {description} |')
+    return '\n'.join(lines) + '\n'
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the parameter table as Markdown."""
+    sys.stdout.write(markdown_table())
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
