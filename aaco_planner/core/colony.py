@@ -337,7 +337,7 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
         history.append(best_length)
         if timed_out:
             break
-        if config.stagnation_limit and best_nodes is not None \
+        if config.stagnation_limit \
                 and stagnant >= config.stagnation_limit:
             stop_reason = (f'best length unchanged for stagnation_limit = '
                            f'{config.stagnation_limit} iterations')

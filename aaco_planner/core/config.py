@@ -15,11 +15,12 @@ from typing import Any, NamedTuple
 from .errors import InvalidConfigError
 
 __all__ = ['ConfigField', 'CONFIG_FIELDS', 'PlannerConfig', 'PRESETS', 'ALGORITHMS',
-           'HEURISTICS', 'SMOOTHING_MODES']
+           'HEURISTICS', 'SMOOTHING_MODES', 'SHORTCUT_MODES']
 
 ALGORITHMS = ('aaco', 'aco', 'astar')
 HEURISTICS = ('goal', 'bidirectional', 'bidirectional_enhanced')
 SMOOTHING_MODES = ('exact', 'sampled', 'none')
+SHORTCUT_MODES = ('greedy', 'optimal')
 
 
 class ConfigField(NamedTuple):
@@ -72,6 +73,10 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
     ConfigField('smoothing', str, 'exact',
                 'improvement 3: line-of-sight shortcutting with the exact (every touched cell) '
                 'or the paper\'s sampled test, or none', choices=SMOOTHING_MODES),
+    ConfigField('shortcut', str, 'greedy',
+                'how smoothing picks shortcuts: greedy (the paper: farthest visible point) or '
+                'optimal (shortest chain of mutually visible path points; ours)',
+                choices=SHORTCUT_MODES),
     ConfigField('los_sample_step', float, 0.5,
                 'sample spacing delta of the sampled line-of-sight test [cells]',
                 0.0, 10.0, min_exclusive=True),
@@ -133,6 +138,7 @@ class PlannerConfig:
     pruning_k: int = 5
     stagnation_limit: int = 10
     smoothing: str = 'exact'
+    shortcut: str = 'greedy'
     los_sample_step: float = 0.5
     goal_tolerance_m: float = 0.5
     start_escape_m: float = 0.5

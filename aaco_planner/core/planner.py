@@ -262,11 +262,12 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
     t0 = time.perf_counter()
     best = None
     for raw, source, iteration in candidates:
-        smoothed = smooth_path(plan_blocked, raw, config.smoothing, config.los_sample_step)
+        smoothed = smooth_path(plan_blocked, raw, config.smoothing, config.los_sample_step,
+                               config.shortcut)
         if factor > 1:
             raw = _join(start, _to_fine(raw, factor), goal)
             smoothed = smooth_path(blocked, _join(start, _to_fine(smoothed, factor), goal),
-                                   config.smoothing, config.los_sample_step)
+                                   config.smoothing, config.los_sample_step, config.shortcut)
         key = (path_length(smoothed), path_length(raw))
         if best is None or key < best[0]:
             best = (key, raw, smoothed, source, iteration)

@@ -18,6 +18,9 @@ __all__ = ['smooth_path', 'path_is_clear']
 
 # Look-ahead candidates tested per batch, farthest first.
 _BATCH = 64
+#: Longest path (points) shortcut optimally; longer ones fall back to greedy,
+#: since the optimal pass tests all n (n - 1) / 2 point pairs.
+OPTIMAL_MAX_POINTS = 160
 
 
 def _clear_fn(mode: str, step_cells: float):
@@ -29,7 +32,7 @@ def _clear_fn(mode: str, step_cells: float):
 
 
 def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact',
-                step_cells: float = 0.5) -> NDArray[np.intp]:
+                step_cells: float = 0.5, shortcut: str = 'greedy') -> NDArray[np.intp]:
     """
     Shortcut a cell path greedily by line of sight.
 
@@ -43,6 +46,12 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
         Line-of-sight test; ``'none'`` returns the path unchanged.
     step_cells : float
         Sample spacing of the sampled test [cells].
+    shortcut : {'greedy', 'optimal'}
+        ``'greedy'`` (the paper's rule): from each kept point jump to the
+        farthest later point in sight.  ``'optimal'`` (ours): the shortest
+        chain of mutually visible path points, by dynamic programming over all
+        point pairs; for paths of more than :data:`OPTIMAL_MAX_POINTS` points
+        it falls back to greedy.
 
     Returns
     -------
@@ -65,6 +74,10 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
     keep[1:] = np.any(path[1:] != path[:-1], axis=1)
     path = path[keep]
     n = len(path)
+    if shortcut == 'optimal' and 2 < n <= OPTIMAL_MAX_POINTS:
+        return _optimal(blocked, path, clear)
+    if shortcut not in ('greedy', 'optimal'):
+        raise ValueError(f'shortcut must be greedy or optimal, got {shortcut!r}')
     kept = [0]
     i = 0
     while i < n - 1:
@@ -81,6 +94,30 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
         kept.append(nxt)
         i = nxt
     return path[np.asarray(kept)]
+
+
+def _optimal(blocked: NDArray[np.bool_], path: NDArray[np.intp], clear) -> NDArray[np.intp]:
+    """Return the shortest subsequence of ``path`` whose consecutive points see each other."""
+    n = len(path)
+    first, second = np.triu_indices(n, 1)
+    visible = np.zeros((n, n), dtype=bool)
+    visible[first, second] = clear(blocked, path[first], path[second])
+    # Consecutive points see each other by contract; keep that even for a
+    # sampled test that disagrees, so a chain always exists.
+    visible[np.arange(n - 1), np.arange(1, n)] = True
+    diff = path[:, None, :] - path[None, :, :]
+    dist = np.where(visible, np.hypot(diff[..., 0], diff[..., 1]), np.inf)
+    best = np.full(n, np.inf)
+    best[0] = 0.0
+    parent = np.zeros(n, dtype=np.intp)
+    for j in range(1, n):
+        totals = best[:j] + dist[:j, j]
+        i = int(np.argmin(totals))
+        best[j], parent[j] = totals[i], i
+    chain = [n - 1]
+    while chain[-1] != 0:
+        chain.append(int(parent[chain[-1]]))
+    return path[np.asarray(chain[::-1])]
 
 
 def path_is_clear(blocked: NDArray[np.bool_], waypoints: ArrayLike) -> bool:
