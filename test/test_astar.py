@@ -1,0 +1,204 @@
+"""Tests of aaco_planner.core.astar: Moving AI optima, corner rule, a Dijkstra oracle."""
+
+from __future__ import annotations
+
+import heapq
+import math
+from pathlib import Path
+import time
+
+import numpy as np
+import pytest
+
+from aaco_planner.core.astar import astar, NEIGHBOUR_OFFSETS, path_length, STEP_COSTS
+from aaco_planner.core.errors import NoPathError, PlanningError
+
+MOVINGAI = Path(__file__).resolve().parents[2] / 'shared' / 'maps' / 'movingai'
+SCEN_FILES = sorted(MOVINGAI.glob('*.scen')) if MOVINGAI.is_dir() else []
+SQRT2 = math.sqrt(2.0)
+
+
+def dijkstra(blocked: np.ndarray, start, goal) -> float:
+    """Return the 8-connected no-corner-cutting optimum, ``inf`` when unreachable."""
+    height, width = blocked.shape
+    dist = {tuple(start): 0.0}
+    heap = [(0.0, tuple(start))]
+    done = set()
+    while heap:
+        d, (r, c) = heapq.heappop(heap)
+        if (r, c) in done:
+            continue
+        done.add((r, c))
+        if (r, c) == tuple(goal):
+            return d
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                if not (dr or dc):
+                    continue
+                nr, nc = r + dr, c + dc
+                if not (0 <= nr < height and 0 <= nc < width) or blocked[nr, nc]:
+                    continue
+                if dr and dc and (blocked[r + dr, c] or blocked[r, c + dc]):
+                    continue
+                nd = d + (SQRT2 if dr and dc else 1.0)
+                if nd < dist.get((nr, nc), math.inf):
+                    dist[(nr, nc)] = nd
+                    heapq.heappush(heap, (nd, (nr, nc)))
+    return math.inf
+
+
+def assert_valid_path(blocked, cells, start, goal, length):
+    cells = np.asarray(cells)
+    assert cells.ndim == 2 and cells.shape[1] == 2
+    assert tuple(cells[0]) == tuple(start) and tuple(cells[-1]) == tuple(goal)
+    assert not blocked[cells[:, 0], cells[:, 1]].any()
+    steps = np.diff(cells, axis=0)
+    assert np.all(np.abs(steps).max(axis=1) == 1), 'not 8-connected'
+    for (r, c), (dr, dc) in zip(cells[:-1], steps):
+        if dr and dc:
+            assert not blocked[r + dr, c] and not blocked[r, c + dc], 'corner cut'
+    assert len({tuple(p) for p in cells.tolist()}) == len(cells), 'repeated cell'
+    assert length == pytest.approx(path_length(cells), abs=1e-9)
+
+
+def test_tables():
+    assert NEIGHBOUR_OFFSETS.shape == (8, 2)
+    assert {tuple(o) for o in NEIGHBOUR_OFFSETS.tolist()} == {
+        (dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc}
+    assert np.allclose(STEP_COSTS, np.hypot(*NEIGHBOUR_OFFSETS.T))
+
+
+def test_path_length():
+    assert path_length(np.zeros((0, 2))) == 0.0
+    assert path_length([(3, 3)]) == 0.0
+    assert path_length([(0, 0), (0, 3), (4, 3)]) == 7.0
+    assert path_length([(0, 0), (1, 1)]) == pytest.approx(SQRT2)
+
+
+def test_open_grid_octile():
+    blocked = np.zeros((6, 9), dtype=bool)
+    cells, length = astar(blocked, (0, 0), (5, 8))
+    assert length == pytest.approx(5 * SQRT2 + 3)
+    assert_valid_path(blocked, cells, (0, 0), (5, 8), length)
+
+
+def test_start_equals_goal():
+    cells, length = astar(np.zeros((3, 3), bool), (1, 1), (1, 1))
+    assert cells.tolist() == [[1, 1]] and length == 0.0
+
+
+def test_no_corner_cutting_through_diagonal_gap():
+    blocked = np.zeros((2, 2), dtype=bool)
+    blocked[0, 1] = blocked[1, 0] = True
+    with pytest.raises(NoPathError):
+        astar(blocked, (0, 0), (1, 1))
+
+
+def test_no_corner_cutting_around_one_block():
+    blocked = np.zeros((2, 2), dtype=bool)
+    blocked[0, 1] = True
+    cells, length = astar(blocked, (0, 0), (1, 1))
+    assert length == pytest.approx(2.0)
+    assert cells.tolist() == [[0, 0], [1, 0], [1, 1]]
+
+
+def test_no_path_error():
+    blocked = np.zeros((5, 5), dtype=bool)
+    blocked[:, 2] = True
+    with pytest.raises(NoPathError) as info:
+        astar(blocked, (0, 0), (4, 4))
+    assert isinstance(info.value, PlanningError) and info.value.code == 'no_path'
+    assert '(0, 0)' in str(info.value) and '(4, 4)' in str(info.value)
+
+
+def test_blocked_endpoints_raise():
+    blocked = np.zeros((3, 3), dtype=bool)
+    blocked[0, 0] = True
+    with pytest.raises(NoPathError):
+        astar(blocked, (0, 0), (2, 2))
+    with pytest.raises(NoPathError):
+        astar(blocked, (2, 2), (0, 0))
+
+
+def test_deadline_in_the_past():
+    # A long serpentine forces far more than 4096 expansions.
+    blocked = np.zeros((120, 120), dtype=bool)
+    blocked[1::4, :-1] = True
+    blocked[3::4, 1:] = True
+    with pytest.raises(NoPathError, match='time'):
+        astar(blocked, (0, 0), (119, 0), deadline=time.perf_counter() - 1.0)
+    cells, length = astar(blocked, (0, 0), (119, 0))
+    assert length > 119 * 30
+
+
+@pytest.mark.parametrize('seed', range(40))
+def test_optimal_against_dijkstra(seed):
+    rng = np.random.default_rng(seed)
+    height, width = rng.integers(2, 20, size=2)
+    blocked = rng.random((height, width)) < rng.uniform(0.0, 0.45)
+    free = np.argwhere(~blocked)
+    if len(free) < 2:
+        pytest.skip('no free cells')
+    for _ in range(6):
+        s, g = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2))
+        best = dijkstra(blocked, s, g)
+        if math.isinf(best):
+            with pytest.raises(NoPathError):
+                astar(blocked, s, g)
+            continue
+        cells, length = astar(blocked, s, g)
+        assert length == pytest.approx(best, abs=1e-9)
+        assert_valid_path(blocked, cells, s, g, length)
+
+
+def test_read_only_input_not_mutated():
+    rng = np.random.default_rng(4)
+    blocked = rng.random((15, 15)) < 0.2
+    blocked[0, 0] = blocked[14, 14] = False
+    before = blocked.copy()
+    blocked.setflags(write=False)
+    try:
+        cells, length = astar(blocked, (0, 0), (14, 14))
+    except NoPathError:
+        pytest.fail('seeded map should be connected')
+    assert np.array_equal(blocked, before)
+    assert length == pytest.approx(dijkstra(before, (0, 0), (14, 14)))
+    start, goal = np.array([0, 0]), np.array([14, 14])
+    astar(blocked, tuple(start), tuple(goal))
+    assert start.tolist() == [0, 0] and goal.tolist() == [14, 14]
+
+
+def test_deterministic():
+    rng = np.random.default_rng(9)
+    blocked = rng.random((25, 25)) < 0.25
+    blocked[0, 0] = blocked[24, 24] = False
+    try:
+        first = astar(blocked, (0, 0), (24, 24))
+    except NoPathError:
+        pytest.skip('not connected')
+    second = astar(blocked, (0, 0), (24, 24))
+    assert np.array_equal(first[0], second[0]) and first[1] == second[1]
+
+
+@pytest.mark.skipif(not SCEN_FILES, reason='shared Moving AI maps not present')
+@pytest.mark.parametrize('scen', SCEN_FILES, ids=lambda p: p.name)
+def test_movingai_scenarios(scen):
+    from aaco_planner.core.maps import load_movingai_map, load_movingai_scenarios
+    scenarios = load_movingai_scenarios(scen)
+    assert scenarios
+    grid = load_movingai_map(MOVINGAI / scenarios[0].map_name)
+    blocked = grid.blocked
+    bad = []
+    for s in scenarios:
+        assert (s.height, s.width) == grid.shape
+        start, goal = (s.start_y, s.start_x), (s.goal_y, s.goal_x)
+        cells, length = astar(blocked, start, goal)
+        if abs(length - s.optimal_length) > 1e-6:
+            bad.append((start, goal, length, s.optimal_length))
+        assert tuple(cells[0]) == start and tuple(cells[-1]) == goal
+    assert not bad, f'{len(bad)} of {len(scenarios)} lengths differ, e.g. {bad[:3]}'
+    # Path validity on a sample (the full check is slower than the search).
+    for s in scenarios[::25]:
+        start, goal = (s.start_y, s.start_x), (s.goal_y, s.goal_x)
+        cells, length = astar(blocked, start, goal)
+        assert_valid_path(blocked, cells, start, goal, length)
