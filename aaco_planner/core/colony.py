@@ -232,6 +232,7 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
     visited = np.zeros(ants * n_nodes, dtype=bool)
     ant_offset = np.arange(ants, dtype=np.int64) * n_nodes
     all_ants = np.arange(ants)
+    slot_rows = np.arange(ants)
     best_nodes = None
     best_from = best_slot = None
     best_length = math.inf
@@ -250,36 +251,38 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
         visited[ant_offset + s_node] = True
         arrived = np.zeros(ants, dtype=bool)
         act = all_ants
+        act_offset = ant_offset
         rec_ant, rec_from, rec_slot, rec_to = [], [], [], []
         steps = 0
         while len(act):
             c = cur[act]
             cand = nbr_s[c]
-            allowed = valid_s[c]
-            allowed &= ~visited[ant_offset[act][:, None] + cand]
+            allowed = ~visited[act_offset[:, None] + cand]
+            allowed &= valid_s[c]
             if prune_k:
                 allowed &= allowed.cumsum(1) <= prune_k
             w = weight[c]
             w *= allowed
             cw = w.cumsum(1)
             total = cw[:, -1]
-            blocked_now = total <= 0.0
-            if blocked_now.any():
-                stuck_w = blocked_now & allowed.any(axis=1)
+            if not total.all():
+                stuck_w = (total <= 0.0) & allowed.any(axis=1)
                 if stuck_w.any():  # weights underflowed: choose uniformly among allowed
                     cw[stuck_w] = np.cumsum(allowed[stuck_w], axis=1)
                     total = cw[:, -1]
                 moving = total > 0.0
                 dead_total += int((~moving).sum())
-                act, c, cand, cw, total = (act[moving], c[moving], cand[moving],
-                                           cw[moving], total[moving])
+                act, act_offset, c, cand, cw, total = (
+                    act[moving], act_offset[moving], c[moving], cand[moving], cw[moving],
+                    total[moving])
                 if not len(act):
                     break
-            r = rng.random(len(act)) * total
+            r = rng.random(len(act))
+            r *= total
             choice = (cw <= r[:, None]).sum(1)
             np.minimum(choice, 7, out=choice)
-            nxt = cand[np.arange(len(act)), choice]
-            visited[ant_offset[act] + nxt] = True
+            nxt = cand[slot_rows[:len(act)], choice]
+            visited[act_offset + nxt] = True
             cur[act] = nxt
             rec_ant.append(act)
             rec_from.append(c)
@@ -289,6 +292,7 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
             if reached.any():
                 arrived[act[reached]] = True
                 act = act[~reached]
+                act_offset = act_offset[~reached]
             steps += 1
             if steps >= max_steps:
                 dead_total += len(act)

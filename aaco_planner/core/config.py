@@ -57,17 +57,17 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 'improvement 2: goal = 1/d(j,E), bidirectional = 1/(d(S,j)+d(j,E)), '
                 'bidirectional_enhanced = 1/(w_start d(S,j) + w_goal d(j,E) + epsilon)^gamma',
                 choices=HEURISTICS),
-    ConfigField('w_start', float, 0.3, 'enhanced heuristic weight w1 on d(S,j)', 0.0, 100.0),
+    ConfigField('w_start', float, 0.1, 'enhanced heuristic weight w1 on d(S,j)', 0.0, 100.0),
     ConfigField('w_goal', float, 1.0, 'enhanced heuristic weight w2 on d(j,E)', 0.0, 100.0),
     ConfigField('heuristic_epsilon', float, 1.0, 'enhanced heuristic offset epsilon [cells]',
                 0.0, 1e6),
-    ConfigField('gamma', float, 1.0, 'enhanced heuristic exponent gamma', 0.0, 10.0,
+    ConfigField('gamma', float, 3.0, 'enhanced heuristic exponent gamma', 0.0, 10.0,
                 min_exclusive=True),
     ConfigField('elite_weight', float, 2.0,
                 'improvement 4: elite deposit e*Q/L_best on the best path; 0 is off', 0.0, 1e3),
     ConfigField('pruning_k', int, 5,
                 'improvement 5: keep the K allowed neighbours nearest the goal; 8 is off', 1, 8),
-    ConfigField('stagnation_limit', int, 10,
+    ConfigField('stagnation_limit', int, 5,
                 'stop after this many iterations without a shorter best path; 0 is off',
                 0, 10000),
     ConfigField('smoothing', str, 'exact',
@@ -130,13 +130,13 @@ class PlannerConfig:
     tau_base: float = 2.0
     tau_astar: float = 15.0
     heuristic: str = 'bidirectional_enhanced'
-    w_start: float = 0.3
+    w_start: float = 0.1
     w_goal: float = 1.0
     heuristic_epsilon: float = 1.0
-    gamma: float = 1.0
+    gamma: float = 3.0
     elite_weight: float = 2.0
     pruning_k: int = 5
-    stagnation_limit: int = 10
+    stagnation_limit: int = 5
     smoothing: str = 'exact'
     shortcut: str = 'greedy'
     los_sample_step: float = 0.5

@@ -23,7 +23,7 @@ from .grid import GridMap
 from .inflation import inflate_mask
 from .line_of_sight import segment_is_clear
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
-from .smoothing import smooth_path
+from .smoothing import smooth_path, smooth_paths
 
 __all__ = ['plan', 'plan_world', 'nearest_free_cell', 'effective_config', 'coarsen']
 
@@ -252,18 +252,22 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
     if astar_cells is not None:
         candidates.append((astar_cells, 'astar', 0))
     if outcome is not None:
+        seen = {astar_cells.tobytes()} if astar_cells is not None else set()
         for _, iteration, nodes in outcome.candidates:
-            candidates.append((graph.node_cells[nodes], 'colony', iteration))
+            cells = graph.node_cells[nodes]
+            if cells.tobytes() not in seen:  # the colony often re-finds the A* path
+                seen.add(cells.tobytes())
+                candidates.append((cells, 'colony', iteration))
     if not candidates:
         raise NoPathError(
             f'no ant reached the goal cell {goal} from {start} in {outcome.iterations_run} '
             f'iterations ({outcome.dead_ants} dead ants); {outcome.stop_reason}')
 
     t0 = time.perf_counter()
+    smoothed_all = smooth_paths(plan_blocked, [raw for raw, _, _ in candidates],
+                                config.smoothing, config.los_sample_step, config.shortcut)
     best = None
-    for raw, source, iteration in candidates:
-        smoothed = smooth_path(plan_blocked, raw, config.smoothing, config.los_sample_step,
-                               config.shortcut)
+    for (raw, source, iteration), smoothed in zip(candidates, smoothed_all):
         if factor > 1:
             raw = _join(start, _to_fine(raw, factor), goal)
             smoothed = smooth_path(blocked, _join(start, _to_fine(smoothed, factor), goal),

@@ -2,25 +2,29 @@
 Line-of-sight path smoothing (the paper's strict line-of-sight step, 3.3).
 
 From waypoint ``P_i`` the farthest later ``P_j`` with a clear line of sight
-is kept, and the search continues from it.  Each kept segment passes the
-chosen line-of-sight test, so with the exact test (the default) the smoothed
-path touches no blocked cell; it is never longer than the path it smooths.
+is kept, and the search continues from it (``shortcut='greedy'``, the
+paper's rule).  ``shortcut='optimal'`` (ours) keeps instead the shortest
+chain of mutually visible path points.  Each kept segment passes the chosen
+line-of-sight test, so with the exact test (the default) the smoothed path
+touches no blocked cell; it is never longer than the path it smooths.
 """
 
 from __future__ import annotations
+
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .line_of_sight import segments_clear, segments_clear_sampled
 
-__all__ = ['smooth_path', 'path_is_clear']
+__all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'MATRIX_MAX_POINTS']
 
-# Look-ahead candidates tested per batch, farthest first.
+#: ``'optimal'`` shortcutting tests all point pairs of paths up to this many
+#: points; longer paths fall back to greedy.
+MATRIX_MAX_POINTS = 160
+# Look-ahead candidates tested per batch, farthest first, on long paths.
 _BATCH = 64
-#: Longest path (points) shortcut optimally; longer ones fall back to greedy,
-#: since the optimal pass tests all n (n - 1) / 2 point pairs.
-OPTIMAL_MAX_POINTS = 160
 
 
 def _clear_fn(mode: str, step_cells: float):
@@ -28,13 +32,20 @@ def _clear_fn(mode: str, step_cells: float):
         return segments_clear
     if mode == 'sampled':
         return lambda blocked, a, b: segments_clear_sampled(blocked, a, b, step_cells)
-    raise ValueError(f'smoothing mode must be exact or sampled, got {mode!r}')
+    raise ValueError(f'smoothing mode must be exact, sampled or none, got {mode!r}')
+
+
+def _dedupe(cells: ArrayLike) -> NDArray[np.intp]:
+    path = np.asarray(cells, dtype=np.intp).reshape(-1, 2)
+    keep = np.ones(len(path), dtype=bool)
+    keep[1:] = np.any(path[1:] != path[:-1], axis=1)
+    return path[keep]
 
 
 def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact',
                 step_cells: float = 0.5, shortcut: str = 'greedy') -> NDArray[np.intp]:
     """
-    Shortcut a cell path greedily by line of sight.
+    Shortcut a cell path by line of sight.
 
     Parameters
     ----------
@@ -47,11 +58,10 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
     step_cells : float
         Sample spacing of the sampled test [cells].
     shortcut : {'greedy', 'optimal'}
-        ``'greedy'`` (the paper's rule): from each kept point jump to the
-        farthest later point in sight.  ``'optimal'`` (ours): the shortest
-        chain of mutually visible path points, by dynamic programming over all
-        point pairs; for paths of more than :data:`OPTIMAL_MAX_POINTS` points
-        it falls back to greedy.
+        ``'greedy'``: from each kept point jump to the farthest later point
+        in sight.  ``'optimal'``: the shortest chain of mutually visible path
+        points (dynamic programming over all point pairs); for paths of more
+        than :data:`MATRIX_MAX_POINTS` points it falls back to greedy.
 
     Returns
     -------
@@ -65,19 +75,98 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
     [[0, 0], [2, 2]]
 
     """
-    path = np.asarray(cells, dtype=np.intp).reshape(-1, 2)
-    if mode == 'none' or len(path) <= 2:
-        return path.copy()
-    clear = _clear_fn(mode, step_cells)
-    # Drop exact repeats of consecutive points first.
-    keep = np.ones(len(path), dtype=bool)
-    keep[1:] = np.any(path[1:] != path[:-1], axis=1)
-    path = path[keep]
-    n = len(path)
-    if shortcut == 'optimal' and 2 < n <= OPTIMAL_MAX_POINTS:
-        return _optimal(blocked, path, clear)
+    return smooth_paths(blocked, [cells], mode, step_cells, shortcut)[0]
+
+
+def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: str = 'exact',
+                 step_cells: float = 0.5, shortcut: str = 'greedy') -> list[NDArray[np.intp]]:
+    """
+    Smooth several paths; see :func:`smooth_path`.
+
+    Greedy tests, per kept point, all later points in one batched call
+    (farthest first, in chunks on long paths).  Optimal tests all point pairs
+    of every short path in one batched call.
+    """
     if shortcut not in ('greedy', 'optimal'):
         raise ValueError(f'shortcut must be greedy or optimal, got {shortcut!r}')
+    if mode == 'none':
+        return [np.asarray(p, dtype=np.intp).reshape(-1, 2).copy() for p in paths]
+    clear = _clear_fn(mode, step_cells)
+    paths = [_dedupe(p) for p in paths]
+    out: list[NDArray[np.intp] | None] = [None] * len(paths)
+    short = [k for k, p in enumerate(paths) if 2 < len(p) <= MATRIX_MAX_POINTS]
+    if short and shortcut == 'optimal':
+        pairs = [np.triu_indices(len(paths[k]), 1) for k in short]
+        starts = np.concatenate([paths[k][i] for k, (i, _) in zip(short, pairs)])
+        ends = np.concatenate([paths[k][j] for k, (_, j) in zip(short, pairs)])
+        verdict = clear(blocked, starts, ends)
+        offset = 0
+        for k, (i, j) in zip(short, pairs):
+            n = len(paths[k])
+            visible = np.zeros((n, n), dtype=bool)
+            visible[i, j] = verdict[offset:offset + len(i)]
+            offset += len(i)
+            # Consecutive points see each other by contract; keeping that even
+            # where a sampled test disagrees means a chain always exists.
+            visible[np.arange(n - 1), np.arange(1, n)] = True
+            out[k] = paths[k][_optimal_chain(visible, paths[k])]
+    if shortcut == 'greedy' and short:
+        for k, chain in zip(short, _greedy_lockstep(blocked, [paths[k] for k in short], clear)):
+            out[k] = chain
+    for k, path in enumerate(paths):
+        if out[k] is None:
+            out[k] = path.copy() if len(path) <= 2 else _greedy_batched(blocked, path, clear)
+    return out
+
+
+def _greedy_lockstep(blocked: NDArray[np.bool_], paths: list[NDArray[np.intp]],
+                     clear) -> list[NDArray[np.intp]]:
+    """Greedy shortcuts of short paths, one batched test per round for all of them."""
+    anchors = [0] * len(paths)
+    chains = [[0] for _ in paths]
+    active = list(range(len(paths)))
+    while active:
+        js = [np.arange(anchors[k] + 1, len(paths[k])) for k in active]
+        starts = np.concatenate([np.broadcast_to(paths[k][anchors[k]], (len(j), 2))
+                                 for k, j in zip(active, js)])
+        ends = np.concatenate([paths[k][j] for k, j in zip(active, js)])
+        verdict = clear(blocked, starts, ends)
+        offset = 0
+        still = []
+        for k, j in zip(active, js):
+            ok = verdict[offset:offset + len(j)]
+            offset += len(j)
+            seen = np.flatnonzero(ok)
+            # The next point is in sight by contract, even where a sampled test disagrees.
+            nxt = int(j[seen[-1]]) if len(seen) else anchors[k] + 1
+            chains[k].append(nxt)
+            anchors[k] = nxt
+            if nxt < len(paths[k]) - 1:
+                still.append(k)
+        active = still
+    return [path[np.asarray(chain)] for path, chain in zip(paths, chains)]
+
+
+def _optimal_chain(visible: NDArray[np.bool_], path: NDArray[np.intp]) -> NDArray[np.intp]:
+    n = len(path)
+    diff = (path[:, None, :] - path[None, :, :]).astype(np.float64)
+    dist = np.where(visible, np.hypot(diff[..., 0], diff[..., 1]), np.inf)
+    best = np.full(n, np.inf)
+    best[0] = 0.0
+    parent = np.zeros(n, dtype=np.intp)
+    for j in range(1, n):
+        totals = best[:j] + dist[:j, j]
+        i = int(np.argmin(totals))
+        best[j], parent[j] = totals[i], i
+    chain = [n - 1]
+    while chain[-1] != 0:
+        chain.append(int(parent[chain[-1]]))
+    return np.asarray(chain[::-1], dtype=np.intp)
+
+
+def _greedy_batched(blocked: NDArray[np.bool_], path: NDArray[np.intp],
+                    clear) -> NDArray[np.intp]:
+    n = len(path)
     kept = [0]
     i = 0
     while i < n - 1:
@@ -94,30 +183,6 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
         kept.append(nxt)
         i = nxt
     return path[np.asarray(kept)]
-
-
-def _optimal(blocked: NDArray[np.bool_], path: NDArray[np.intp], clear) -> NDArray[np.intp]:
-    """Return the shortest subsequence of ``path`` whose consecutive points see each other."""
-    n = len(path)
-    first, second = np.triu_indices(n, 1)
-    visible = np.zeros((n, n), dtype=bool)
-    visible[first, second] = clear(blocked, path[first], path[second])
-    # Consecutive points see each other by contract; keep that even for a
-    # sampled test that disagrees, so a chain always exists.
-    visible[np.arange(n - 1), np.arange(1, n)] = True
-    diff = path[:, None, :] - path[None, :, :]
-    dist = np.where(visible, np.hypot(diff[..., 0], diff[..., 1]), np.inf)
-    best = np.full(n, np.inf)
-    best[0] = 0.0
-    parent = np.zeros(n, dtype=np.intp)
-    for j in range(1, n):
-        totals = best[:j] + dist[:j, j]
-        i = int(np.argmin(totals))
-        best[j], parent[j] = totals[i], i
-    chain = [n - 1]
-    while chain[-1] != 0:
-        chain.append(int(parent[chain[-1]]))
-    return path[np.asarray(chain[::-1])]
 
 
 def path_is_clear(blocked: NDArray[np.bool_], waypoints: ArrayLike) -> bool:
