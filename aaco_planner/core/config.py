@@ -91,8 +91,8 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 '0 is no budget', 0.0, 3600.0),
     ConfigField('seed', int, -1, 'random seed; -1 draws a fresh one per plan', -1, 2**31 - 1),
     ConfigField('downsample_factor', int, 1,
-                'plan the colony on a grid coarser by this factor (a coarse cell is blocked '
-                'when any of its cells is); 1 is off', 1, 16),
+                'plan on a grid coarser by this odd factor (a coarse cell is blocked '
+                'when any of its cells is); 1 is off', 1, 15),
     ConfigField('corridor_radius_cells', int, 0,
                 'restrict the colony to cells within this distance of the A* path '
                 '[planning cells]; 0 is the whole map', 0, 100000),
@@ -256,6 +256,10 @@ def validation_problems(values: dict[str, Any]) -> list[str]:
         if merged['heuristic_epsilon'] == 0.0 and merged['w_start'] == 0.0:
             problems.append('heuristic_epsilon must be > 0 when w_start = 0 '
                             '(eta would be infinite at the goal)')
+    factor = merged['downsample_factor']
+    if isinstance(factor, int) and factor > 1 and factor % 2 == 0:
+        problems.append(f'downsample_factor = {factor} must be odd (1, 3, 5, ...) so that coarse '
+                        f'cell centres are cell centres of the map')
     if (merged['stagnation_limit'] and merged['max_iterations']
             and merged['stagnation_limit'] > merged['max_iterations']):
         problems.append(f'stagnation_limit = {merged["stagnation_limit"]} must be <= '

@@ -23,7 +23,7 @@ from .grid import GridMap
 from .inflation import inflate_mask
 from .line_of_sight import segment_is_clear
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
-from .smoothing import smooth_path, smooth_paths
+from .smoothing import path_is_clear, smooth_path, smooth_paths
 
 __all__ = ['plan', 'plan_world', 'nearest_free_cell', 'effective_config', 'coarsen']
 
@@ -277,6 +277,14 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
             best = (key, raw, smoothed, source, iteration)
     t_smooth = time.perf_counter() - t0
     _, raw, smoothed, source, iteration = best
+    if config.smoothing != 'sampled' and not path_is_clear(blocked, smoothed):
+        # A safety net: by construction this does not happen; if it ever does,
+        # the full-resolution plan is the one to trust.
+        if factor > 1:
+            return plan(grid, requested_start, requested_goal,
+                        config.replace(downsample_factor=1))
+        raise NoPathError(f'internal check failed: the path from {start} to {goal} touches a '
+                          f'blocked cell; refusing to return it')
 
     timed_out = outcome is not None and outcome.timed_out
     if outcome is None:
