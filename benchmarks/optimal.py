@@ -32,7 +32,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['octile_length', 'strict_touch_offsets', 'strict_clear', 'cell_centre_optimum',
+__all__ = ['octile_length', 'strict_touch_offsets', 'strict_clear', 'CellCentreGraph',
+           'cell_centre_optimum',
            'convex_corners', 'pinch_corners', 'any_angle_clear', 'any_angle_optimum']
 
 _SQRT2 = math.sqrt(2.0)
@@ -177,22 +178,42 @@ def _dense_dijkstra(weights: NDArray[np.float64], source: int, target: int) -> f
     return float(dist[target])
 
 
+class CellCentreGraph:
+    """
+    The strict visibility graph of one map's free cell centres, for many queries.
+
+    Built once per map (every pair of free centres, translation-invariant
+    touch patterns); memory is ``O(N^2)`` for N free cells, so it is meant for
+    maps up to a few thousand free cells.
+    """
+
+    def __init__(self, blocked: NDArray[np.bool_]) -> None:
+        self.blocked = np.asarray(blocked, dtype=bool)
+        self.nodes, self.index, self.weights = _visibility_strict(self.blocked)
+
+    def length(self, start: tuple[int, int], goal: tuple[int, int]) -> float:
+        """Return the optimum between two cells [cells]; inf when blocked or unreachable."""
+        if self.blocked[start] or self.blocked[goal]:
+            return math.inf
+        if tuple(start) == tuple(goal):
+            return 0.0
+        return _dense_dijkstra(self.weights, int(self.index[start]), int(self.index[goal]))
+
+
 def cell_centre_optimum(blocked: NDArray[np.bool_], start: tuple[int, int],
                         goal: tuple[int, int]) -> float:
     """
     Return the shortest free-cell-centre path length under the strict test [cells].
 
-    Dijkstra over the full visibility graph of free cell centres (every
-    pair, translation-invariant touch patterns).  Memory is ``O(N^2)`` for N
-    free cells: meant for maps up to a few thousand free cells.
+    Dijkstra over the full visibility graph of free cell centres; see
+    :class:`CellCentreGraph`.
     """
     blocked = np.asarray(blocked, dtype=bool)
     if blocked[start] or blocked[goal]:
         return math.inf
     if tuple(start) == tuple(goal):
         return 0.0
-    _, index, weights = _visibility_strict(blocked)
-    return _dense_dijkstra(weights, int(index[start]), int(index[goal]))
+    return CellCentreGraph(blocked).length(start, goal)
 
 
 # ---------------------------------------------------------------------------
@@ -389,10 +410,12 @@ def any_angle_optimum(blocked: NDArray[np.bool_], start: tuple[int, int],
     corners = convex_corners(blocked)
     s2 = np.array([2 * start[0], 2 * start[1]], dtype=np.int64)
     g2 = np.array([2 * goal[0], 2 * goal[1]], dtype=np.int64)
-    if upper_bound is not None and math.isfinite(upper_bound):
+    # Scenario files round their optimum to 8 decimals: keep a small slack.
+    bound = math.inf if upper_bound is None else upper_bound * (1.0 + 1e-7) + 1e-6
+    if math.isfinite(bound):
         ds = np.hypot(*(corners - s2).T) / 2.0
         dg = np.hypot(*(corners - g2).T) / 2.0
-        corners = corners[ds + dg <= upper_bound + 1e-9]
+        corners = corners[ds + dg <= bound]
     verts = np.concatenate([s2[None], g2[None], corners])          # 0 start, 1 goal
     n = len(verts)
     # Blocked quadrant sign product of each corner (sr * sc); 0 for start/goal.
@@ -413,7 +436,6 @@ def any_angle_optimum(blocked: NDArray[np.bool_], start: tuple[int, int],
     g[0] = 0.0
     closed = np.zeros(n, dtype=bool)
     heap = [(h[0], 0)]
-    bound = math.inf if upper_bound is None else upper_bound + 1e-9
     while heap:
         f, u = heapq.heappop(heap)
         if closed[u] or f > g[u] + h[u] + 1e-12:
