@@ -38,6 +38,10 @@ def path_and_convergence(rep: dict[str, Any], family: str, out: Path) -> Path:
         if label == 'A*-ACO':
             ax.plot(way[:, 1], way[:, 0], 'o-', color='tab:green', lw=2,
                     label=f'smoothed {run.length_cells:.2f}')
+        opt = rep.get('any_angle_path')
+        if opt is not None and len(opt):
+            ax.plot(opt[:, 1], opt[:, 0], '--', color='tab:purple', lw=1.2,
+                    label=f'any-angle optimum {rep["limits"]["any_angle"]:.2f}')
         ax.plot(*pm.start[::-1], 'g^', ms=9)
         ax.plot(*pm.goal[::-1], 'r*', ms=12)
         ax.legend(loc='lower left', fontsize=8)

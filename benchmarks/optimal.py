@@ -34,7 +34,8 @@ from numpy.typing import NDArray
 
 __all__ = ['octile_length', 'strict_touch_offsets', 'strict_clear', 'CellCentreGraph',
            'cell_centre_optimum',
-           'convex_corners', 'pinch_corners', 'any_angle_clear', 'any_angle_optimum']
+           'convex_corners', 'pinch_corners', 'any_angle_clear', 'any_angle_optimum',
+           'any_angle_path']
 
 _SQRT2 = math.sqrt(2.0)
 
@@ -395,7 +396,18 @@ def any_angle_optimum(blocked: NDArray[np.bool_], start: tuple[int, int],
     """
     Return the exact any-angle shortest length from centre ``start`` to ``goal`` [cells].
 
-    A* over the visibility graph of convex corners, start and goal, with the
+    See :func:`any_angle_path`.
+    """
+    return any_angle_path(blocked, start, goal, upper_bound)[0]
+
+
+def any_angle_path(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int],
+                   upper_bound: float | None = None) -> tuple[float, NDArray[np.float64]]:
+    """
+    Return ``(length, points)``: the exact any-angle shortest path [cells].
+
+    ``points`` is ``(K, 2)`` float ``(row, col)``, start first (empty when
+    unreachable).  A* over the visibility graph of convex corners, start and goal, with the
     Euclidean heuristic and lazily evaluated edges.  An edge ending (or
     starting) at a corner is kept only when it is tangent to that corner's
     blocked cell (a shortest path bends around corners, never into them).
@@ -403,10 +415,11 @@ def any_angle_optimum(blocked: NDArray[np.bool_], start: tuple[int, int],
     ``|S v| + |v G|`` exceeds it.  Returns inf when the goal is unreachable.
     """
     blocked = np.asarray(blocked, dtype=bool)
+    none = np.zeros((0, 2))
     if blocked[start] or blocked[goal]:
-        return math.inf
+        return math.inf, none
     if tuple(start) == tuple(goal):
-        return 0.0
+        return 0.0, np.array([start], dtype=float)
     corners = convex_corners(blocked)
     s2 = np.array([2 * start[0], 2 * start[1]], dtype=np.int64)
     g2 = np.array([2 * goal[0], 2 * goal[1]], dtype=np.int64)
@@ -434,6 +447,7 @@ def any_angle_optimum(blocked: NDArray[np.bool_], start: tuple[int, int],
     h = np.hypot(*(verts - g2).T) / 2.0
     g = np.full(n, np.inf)
     g[0] = 0.0
+    parent = -np.ones(n, dtype=np.int64)
     closed = np.zeros(n, dtype=bool)
     heap = [(h[0], 0)]
     while heap:
@@ -441,7 +455,10 @@ def any_angle_optimum(blocked: NDArray[np.bool_], start: tuple[int, int],
         if closed[u] or f > g[u] + h[u] + 1e-12:
             continue
         if u == 1:
-            return float(g[1])
+            chain = [1]
+            while chain[-1] != 0:
+                chain.append(int(parent[chain[-1]]))
+            return float(g[1]), verts[chain[::-1]] / 2.0
         closed[u] = True
         d = verts - verts[u]
         length = np.hypot(*d.T) / 2.0
@@ -456,6 +473,7 @@ def any_angle_optimum(blocked: NDArray[np.bool_], start: tuple[int, int],
         ok = tester.clear(np.broadcast_to(verts[u], (len(idx), 2)), verts[idx])
         idx = idx[ok]
         g[idx] = g[u] + length[idx]
+        parent[idx] = u
         for v in idx:
             heapq.heappush(heap, (float(g[v] + h[v]), int(v)))
-    return math.inf
+    return math.inf, none

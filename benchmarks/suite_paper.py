@@ -182,7 +182,9 @@ def representative(data: dict[str, Any]) -> dict[str, Any]:
         for mi, seed, run in data['runs'][label]:
             if mi == 0 and seed == 0:
                 pick[label] = run
-    return {'map': data['maps'][0], 'runs': pick, 'limits': data['limits'][0]}
+    pm = data['maps'][0]
+    _, any_path = optimal.any_angle_path(pm.blocked, pm.start, pm.goal)
+    return {'map': pm, 'runs': pick, 'limits': data['limits'][0], 'any_angle_path': any_path}
 
 
 def as_json(data: dict[str, Any]) -> dict[str, Any]:

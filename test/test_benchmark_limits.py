@@ -175,6 +175,16 @@ def test_hand_made_maps_have_known_limits(case):
         pytest.approx(any_angle)
 
 
+def test_any_angle_path_is_clear_and_matches_its_length():
+    blocked, start, goal, _, _, any_angle = HAND_CASES[3]
+    length, points = optimal.any_angle_path(blocked, start, goal)
+    assert length == pytest.approx(any_angle)
+    assert tuple(points[0]) == start and tuple(points[-1]) == goal
+    assert np.hypot(*np.diff(points, axis=0).T).sum() == pytest.approx(length)
+    doubled = np.rint(points * 2).astype(np.int64)
+    assert optimal.any_angle_clear(blocked, doubled[:-1], doubled[1:]).all()
+
+
 def test_unreachable_goal_gives_inf():
     blocked = _grid(['.#.', '.#.', '.#.'])
     assert optimal.octile_length(blocked, (0, 0), (0, 2)) == math.inf
