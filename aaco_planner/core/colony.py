@@ -7,8 +7,9 @@ the goal, ``eta**beta``) are computed once per plan.
 
 Notes
 -----
-The rules are those of ``ALGORITHM.md`` (after Zhang et al., "A*-guided
-improved ant colony optimisation").  For ant ``k`` at node ``i`` the next node
+The rules are those of the specification (``ALGORITHM.md``) of the paper
+"An A*-Guided Improved Ant Colony Optimization Algorithm for Mobile Robot Path
+Planning".  For ant ``k`` at node ``i`` the next node
 ``j`` is drawn from its allowed set (passable, not yet visited, and with
 pruning only the ``K`` allowed neighbours nearest the goal ``E``) with
 probability proportional to ``tau_ij**alpha * eta_j**beta``.  Pheromone
