@@ -229,9 +229,14 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
     rho = config.rho
     q = config.q
 
-    # Tabu lists, flat: ant a's visit of node j is visited[a * n_nodes + j].
-    visited = np.zeros(ants * n_nodes, dtype=bool)
-    ant_offset = np.arange(ants, dtype=np.int64) * n_nodes
+    # Tabu lists, flat: ant a may still enter node j when free_to_enter[a * stride + j].
+    # Impassable slots point at a sentinel node (index n_nodes) that no ant may
+    # ever enter, so one lookup answers "passable and not yet visited".
+    stride = n_nodes + 1
+    nbr_t = np.where(valid_s, nbr_s, n_nodes).astype(np.int64)
+    free_to_enter = np.ones(ants * stride, dtype=bool)
+    ant_offset = np.arange(ants, dtype=np.int64) * stride
+    free_to_enter[ant_offset + n_nodes] = False
     all_ants = np.arange(ants)
     slot_rows = np.arange(ants)
     best_nodes = None
@@ -248,18 +253,16 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
     for iteration in range(1, config.max_iterations + 1):
         # tau only changes between iterations, so the move weights are fixed within one.
         weight = heur_s * (tau if alpha == 1.0 else tau ** alpha)
-        cur = np.full(ants, s_node, dtype=np.int32)
-        visited[ant_offset + s_node] = True
+        free_to_enter[ant_offset + s_node] = False
         arrived = np.zeros(ants, dtype=bool)
         act = all_ants
         act_offset = ant_offset
+        c = np.full(ants, s_node, dtype=np.int64)
         rec_ant, rec_from, rec_slot, rec_to = [], [], [], []
         steps = 0
         while len(act):
-            c = cur[act]
-            cand = nbr_s[c]
-            allowed = ~visited[act_offset[:, None] + cand]
-            allowed &= valid_s[c]
+            cand = nbr_t[c]
+            allowed = free_to_enter[act_offset[:, None] + cand]
             if prune_k:
                 allowed &= allowed.cumsum(1) <= prune_k
             w = weight[c]
@@ -283,8 +286,7 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
             choice = (cw <= r[:, None]).sum(1)
             np.minimum(choice, 7, out=choice)
             nxt = cand[slot_rows[:len(act)], choice]
-            visited[act_offset + nxt] = True
-            cur[act] = nxt
+            free_to_enter[act_offset + nxt] = False
             rec_ant.append(act)
             rec_from.append(c)
             rec_slot.append(choice)
@@ -292,8 +294,9 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
             reached = nxt == g_node
             if reached.any():
                 arrived[act[reached]] = True
-                act = act[~reached]
-                act_offset = act_offset[~reached]
+                keep = ~reached
+                act, act_offset, nxt = act[keep], act_offset[keep], nxt[keep]
+            c = nxt
             steps += 1
             if steps >= max_steps:
                 dead_total += len(act)
@@ -307,7 +310,7 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
             rec_from_a = np.concatenate(rec_from)
             rec_slot_a = np.concatenate(rec_slot)
             rec_to_a = np.concatenate(rec_to)
-            visited[ant_offset[rec_ant_a] + rec_to_a] = False
+            free_to_enter[ant_offset[rec_ant_a] + rec_to_a] = True
             length = np.bincount(rec_ant_a, weights=cost_s[rec_from_a, rec_slot_a],
                                  minlength=ants)
         else:
