@@ -97,6 +97,7 @@ def strict_touch_offsets(dr: int, dc: int) -> NDArray[np.int64]:
     not strictly on one side of the segment's line, i.e.
     ``|2 (dr c - dc r)| <= |dr| + |dc|`` (equality: a corner on the line,
     which counts as touching).
+
     """
     rows = np.arange(min(0, dr), max(0, dr) + 1)
     cols = np.arange(min(0, dc), max(0, dc) + 1)

@@ -11,12 +11,14 @@ blocked cell.
 
 from __future__ import annotations
 
+import math
 from typing import Callable, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['Peer', 'available_peers', 'missing_peers', 'path_stats', 'PathStats']
+__all__ = ['Peer', 'available_peers', 'missing_peers', 'path_stats', 'polyline_stats',
+           'PathStats', 'theta_star']
 
 
 class Peer(NamedTuple):
@@ -26,6 +28,8 @@ class Peer(NamedTuple):
     diagonal_rule: str
     run: Callable[[NDArray[np.bool_], tuple[int, int], tuple[int, int]], NDArray | None]
     max_cells: int
+    #: True when the peer returns any-angle waypoints instead of unit steps.
+    any_angle: bool = False
 
 
 class PathStats(NamedTuple):
@@ -53,6 +57,82 @@ def path_stats(blocked: NDArray[np.bool_], cells: NDArray, start: tuple[int, int
     ends = (len(cells) > 0 and tuple(cells[0]) == tuple(start)
             and tuple(cells[-1]) == tuple(goal))
     return PathStats(length, int(cuts.sum()), bad, bool(ends))
+
+
+def polyline_stats(blocked: NDArray[np.bool_], points: NDArray, start: tuple[int, int],
+                   goal: tuple[int, int]) -> PathStats:
+    """
+    Measure a waypoint path between cell centres.
+
+    ``bad_steps`` counts segments that fail the strict exact test (a touched
+    blocked cell, corners counting); ``corner_cuts`` is 0, as the strict test
+    covers them.
+    """
+    from aaco_planner.core.line_of_sight import segments_clear
+    points = np.asarray(points, dtype=np.int64).reshape(-1, 2)
+    d = np.diff(points, axis=0)
+    bad = int((~segments_clear(blocked, points[:-1], points[1:])).sum()) if len(d) else 0
+    ends = (len(points) > 0 and tuple(points[0]) == tuple(start)
+            and tuple(points[-1]) == tuple(goal))
+    return PathStats(float(np.hypot(d[:, 0], d[:, 1]).sum()), 0, bad, bool(ends))
+
+
+def theta_star(blocked: NDArray[np.bool_], start: tuple[int, int],
+               goal: tuple[int, int]) -> NDArray[np.intp] | None:
+    """
+    Return Theta* waypoints (``(K, 2)`` cells) or None: written here for comparison.
+
+    Basic Theta* (Nash et al., 2007): A* over the 8-grid without corner
+    cutting, Euclidean heuristic, and on each relaxation the parent of the
+    expanded cell is tried first when it sees the neighbour under the strict
+    exact test (``aaco_planner.core.line_of_sight.segment_is_clear``).
+    """
+    import heapq
+    from aaco_planner.core.line_of_sight import segment_is_clear
+    blocked = np.asarray(blocked, dtype=bool)
+    height, width = blocked.shape
+    start, goal = tuple(start), tuple(goal)
+    g = {start: 0.0}
+    parent = {start: start}
+    closed = set()
+    counter = 0
+    heap = [(math.dist(start, goal), counter, start)]
+    moves = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)]
+    while heap:
+        _, _, s = heapq.heappop(heap)
+        if s in closed:
+            continue
+        if s == goal:
+            chain = [goal]
+            while chain[-1] != start:
+                chain.append(parent[chain[-1]])
+            return np.array(chain[::-1], dtype=np.intp)
+        closed.add(s)
+        r, c = s
+        for dr, dc in moves:
+            n = (r + dr, c + dc)
+            if not (0 <= n[0] < height and 0 <= n[1] < width) or blocked[n] or n in closed:
+                continue
+            if dr and dc and (blocked[r + dr, c] or blocked[r, c + dc]):
+                continue
+            p = parent[s]
+            if p != s and segment_is_clear(blocked, p, n):
+                cand, via = g[p] + math.dist(p, n), p
+            else:
+                cand, via = g[s] + math.dist(s, n), s
+            if cand < g.get(n, math.inf) - 1e-12:
+                g[n] = cand
+                parent[n] = via
+                counter += 1
+                heapq.heappush(heap, (cand + math.dist(n, goal), counter, n))
+    return None
+
+
+def _theta():
+    return Peer('Theta* (ours, written here)',
+                'any-angle: waypoints at cell centres; expansion on the 8-grid without corner '
+                'cutting; a parent shortcut must pass the strict exact test; pure Python, '
+                'maps up to 200k cells', theta_star, 200_000, True)
 
 
 def _pyastar2d():
@@ -119,7 +199,7 @@ def _ours_astar():
 
 
 _FACTORIES = {'pyastar2d': _pyastar2d, 'scikit-image': _skimage, 'pathfinding': _pathfinding,
-              'ours': _ours_astar}
+              'ours': _ours_astar, 'theta*': _theta}
 _MISSING: dict[str, str] = {}
 
 

@@ -192,7 +192,8 @@ ROS_ROWS = [
     ('A* alone', {'algorithm': 'astar', 'smoothing': 'none'}),
     ('A* + smoothing', {'algorithm': 'astar'}),
     ('A*-ACO', {}),
-    ('A*-ACO, downsample 4', {'downsample_factor': 4}),
+    ('A*-ACO, downsample 3', {'downsample_factor': 3}),
+    ('A*-ACO, downsample 5', {'downsample_factor': 5}),
     ('A*-ACO, corridor 20 cells', {'corridor_radius_cells': 20}),
 ]
 
@@ -299,7 +300,8 @@ def run_peers(groups: dict[str, list[tuple[np.ndarray, tuple, tuple, float]]],
                 if path is None:
                     stats.append(('none', statistics.median(times)))
                     continue
-                stats.append((bpeers.path_stats(blocked, path, start, goal),
+                measure = bpeers.polyline_stats if peer.any_angle else bpeers.path_stats
+                stats.append((measure(blocked, path, start, goal),
                               statistics.median(times), octile))
             res[peer.name] = stats
         out['groups'][group] = res
@@ -313,7 +315,8 @@ def peers_markdown(data: dict[str, Any], repeats: int) -> list[str]:
              'preprocessing included: building its cost array or grid object). Lengths are '
              'measured by us (1 per straight step, √2 per diagonal). A corner cut is a '
              'diagonal step with a blocked side cell: the step squeezes between two cells '
-             'and fails our no-corner-cutting rule.', '']
+             'and fails our no-corner-cutting rule. For Theta* (waypoints, not unit steps) '
+             '"other bad steps" counts segments that fail the strict exact test.', '']
     lines += md_table(['peer', 'diagonal rule'],
                       [[p.name, p.diagonal_rule] for p in data['peers']])
     for msg in data['missing']:

@@ -67,7 +67,7 @@ def _ref_strict_clear(blocked, a, b):
 
 
 def _ref_any_angle_clear(blocked, a, b):
-    """Reference touching-allowed test; a, b in real coordinates (Fractions)."""
+    """Test a segment touching-allowed, slowly; a, b in real coordinates (Fractions)."""
     h, w = blocked.shape
     pb = np.ones((h + 2, w + 2), dtype=bool)
     pb[1:-1, 1:-1] = blocked
@@ -303,3 +303,18 @@ def test_reachable_respects_no_corner_cutting():
     assert not bmaps.reachable(blocked, (0, 0))[1, 1]
     blocked = _grid(['..', '#.'])
     assert bmaps.reachable(blocked, (0, 0))[1, 1]
+
+
+def test_theta_star_peer_is_clear_and_not_below_the_cell_centre_optimum():
+    pytest.importorskip('aaco_planner.core.line_of_sight')
+    from benchmarks import peers
+    for pm in bmaps.paper_maps('30x30', 2):
+        points = peers.theta_star(pm.blocked, pm.start, pm.goal)
+        stats = peers.polyline_stats(pm.blocked, points, pm.start, pm.goal)
+        assert stats.endpoints_ok and stats.bad_steps == 0
+        centre = optimal.cell_centre_optimum(pm.blocked, pm.start, pm.goal)
+        assert centre - 1e-9 <= stats.length_cells <= optimal.octile_length(
+            pm.blocked, pm.start, pm.goal) + 1e-9
+    cells = np.array([(0, 0), (1, 1), (1, 2)])
+    stats = peers.path_stats(_grid(['.#.', '...']), cells, (0, 0), (1, 2))
+    assert stats.corner_cuts == 1 and stats.bad_steps == 0
