@@ -258,3 +258,24 @@ def test_sampled_checks_its_samples(seed):
 def test_sampled_bad_step(step):
     with pytest.raises(ValueError, match='step'):
         segments_clear_sampled(np.zeros((2, 2), bool), [(0, 0)], [(1, 1)], step)
+
+
+@pytest.mark.xfail(strict=True, reason='bug: a tiny step overflows the sample count to 1 '
+                   'sample per segment, so only the endpoints are checked')
+def test_sampled_tiny_step_never_walks_through_a_wall():
+    blocked = np.zeros((1, 5), dtype=bool)
+    blocked[0, 2] = True
+    try:
+        clear = bool(segments_clear_sampled(blocked, [(0, 0)], [(0, 4)], 1e-300)[0])
+    except ValueError:
+        return       # refusing the step is fine too
+    assert not clear
+
+
+def test_sampled_small_step_sees_a_wall():
+    blocked = np.zeros((1, 5), dtype=bool)
+    blocked[0, 2] = True
+    for step in (10.0, 4.0):
+        assert bool(segments_clear_sampled(blocked, [(0, 0)], [(0, 4)], step)[0])
+    for step in (2.0, 0.5, 0.01):
+        assert not bool(segments_clear_sampled(blocked, [(0, 0)], [(0, 4)], step)[0])

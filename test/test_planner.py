@@ -287,6 +287,19 @@ def test_nearest_free_cell():
     assert diag == (2, 3)
 
 
+@pytest.mark.xfail(strict=True, reason='bug: los_sample_step = 1e-9 (allowed by the table) '
+                   'makes the sampled test allocate ~100 GiB: MemoryError, not a plan or a '
+                   'PlanningError')
+def test_tiny_sample_step():
+    grid = GridMap(np.zeros((5, 5), dtype=bool))
+    config = PlannerConfig(algorithm='astar', smoothing='sampled', los_sample_step=1e-9)
+    try:
+        result = plan(grid, (0, 0), (4, 3), config)
+    except PlanningError:
+        return
+    assert path_is_clear(grid.blocked, result.waypoints_cells)
+
+
 def test_invalid_config_is_a_planning_error():
     with pytest.raises(InvalidConfigError):
         PlannerConfig(downsample_factor=2)
