@@ -100,6 +100,7 @@ class Run(NamedTuple):
     history: Any
     waypoints: Any
     raw_cells: Any
+    source: str = ''
 
 
 def _collision_free(blocked: np.ndarray, waypoints: np.ndarray) -> bool:
@@ -118,7 +119,7 @@ def timed_plan(grid: GridMap, start: tuple[int, int], goal: tuple[int, int],
         wall = time.perf_counter() - t0
         nan = math.nan
         return Run(False, f'{exc.code}: {exc}', nan, nan, 0, 0, 0, nan, wall, nan, nan, nan,
-                   True, None, None, None)
+                   True, None, None, None, '')
     wall = time.perf_counter() - t0
     ok = (tuple(result.waypoints_cells[0]) == tuple(start)
           and tuple(result.waypoints_cells[-1]) == tuple(goal))
@@ -128,7 +129,7 @@ def timed_plan(grid: GridMap, start: tuple[int, int], goal: tuple[int, int],
                result.time_colony_s, result.time_smoothing_s,
                _collision_free(grid.blocked, result.waypoints_cells),
                np.asarray(result.best_length_per_iteration), result.waypoints_cells,
-               result.raw_cells)
+               result.raw_cells, str(getattr(result, 'source', '')))
 
 
 def summary(values: Iterable[float]) -> dict[str, float]:

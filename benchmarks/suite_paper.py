@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import statistics
 from typing import Any
 
@@ -70,6 +71,7 @@ def _row_stats(data: dict[str, Any], label: str) -> dict[str, Any]:
         'success': len(ok) / max(1, len(rows)),
         'n': len(rows),
         'collisions': sum(1 for _, r in ok if not r.collision_free),
+        'colony_won': sum(1 for _, r in ok if r.source == 'colony') / max(1, len(ok)),
         'errors': sorted({r.error for _, _, r in rows if not r.ok}),
     }
 
@@ -104,7 +106,7 @@ def family_markdown(data: dict[str, Any], table_no: int) -> list[str]:
     header = ['algorithm', 'time median [ms]', 'time mean ± sd [ms]', 'wall median [ms]',
               'length mean ± sd', 'length / cell-centre opt', 'length / any-angle opt',
               'iterations mean ± sd', 'iterations run', 'success', 'dead ants',
-              'paper: time [s], length, iterations']
+              'colony path returned', 'paper: time [s], length, iterations']
     rows = []
     for label, _, _ in ROWS:
         s = _row_stats(data, label)
@@ -115,9 +117,10 @@ def family_markdown(data: dict[str, Any], table_no: int) -> list[str]:
             _pm(s['ratio_centre'], digits=4), _pm(s['ratio_any'], digits=4),
             _pm(s['iterations']), f'{s["iterations_run"]["mean"]:.1f}',
             f'{100 * s["success"]:.0f} % of {s["n"]}', f'{s["dead"]["mean"]:.1f}',
+            f'{100 * s["colony_won"]:.0f} %' if 'ACO' in label else '–',
             '–' if paper is None else f'{paper[0]}, {paper[1]}, {paper[2]}'])
     ref = PAPER[family]['ACO of ref. [13]']
-    rows.append(['(paper) ACO of its ref. [13]', '', '', '', '', '', '', '', '', '', '',
+    rows.append(['(paper) ACO of its ref. [13]', '', '', '', '', '', '', '', '', '', '', '',
                  f'{ref[0]}, {ref[1]}, {ref[2]}'])
     lines += md_table(header, rows)
     problems = []
@@ -129,7 +132,52 @@ def family_markdown(data: dict[str, Any], table_no: int) -> list[str]:
             problems.append(f'{label}: failures {"; ".join(s["errors"])}')
     lines += ['', 'Every returned path was checked segment by segment with the strict exact '
               'test on the map: ' + ('; '.join(problems) if problems else
-                                     'all clear, endpoints right.'), '']
+                                     'all clear, endpoints right.') + ' "Colony path '
+              'returned": share of runs whose returned path came from the ants rather than '
+              'from A* (`PlanResult.source`).', '']
+    lines += ablation_markdown(data)
+    return lines
+
+
+def _paired(a: list[float], b: list[float]) -> tuple[float, float]:
+    diffs = [x - y for x, y in zip(a, b) if math.isfinite(x) and math.isfinite(y)]
+    if not diffs:
+        return math.nan, math.nan
+    se = statistics.stdev(diffs) / math.sqrt(len(diffs)) if len(diffs) > 1 else 0.0
+    return statistics.fmean(diffs), se
+
+
+def ablation_markdown(data: dict[str, Any]) -> list[str]:
+    """Return what switching each improvement off does, paired with A*-ACO (map, seed)."""
+    base = data['runs']['A*-ACO']
+    base_len = [r.length_cells if r.ok else math.nan for _, _, r in base]
+    base_t = [r.time_total_s if r.ok else math.nan for _, _, r in base]
+    rows = []
+    for label, _, _ in ROWS:
+        if not label.startswith('A*-ACO without'):
+            continue
+        runs = data['runs'][label]
+        length = [r.length_cells if r.ok else math.nan for _, _, r in runs]
+        times = [r.time_total_s if r.ok else math.nan for _, _, r in runs]
+        mean, se = _paired(length, base_len)
+        ratio = statistics.median(a / b for a, b in zip(times, base_t)
+                                  if math.isfinite(a) and math.isfinite(b))
+        if mean > 2 * se and mean > 1e-9:
+            verdict = 'helps: paths longer without it'
+        elif mean < -2 * se and mean < -1e-9:
+            verdict = 'hurts: paths shorter without it'
+        else:
+            verdict = 'no measurable effect on length'
+        if ratio > 1.1:
+            verdict += '; slower without it'
+        elif ratio < 1 / 1.1:
+            verdict += '; faster without it'
+        rows.append([label, f'{mean:+.3f} ± {se:.3f}', f'{ratio:.2f}', verdict])
+    lines = [f'What each switch does on {data["family"]} (paired with A*-ACO on the same map '
+             'and seed; ± is the standard error; an effect counts beyond two standard errors, '
+             'time beyond ±10 %):', '']
+    lines += md_table(['row', 'Δ length [cells]', 'time / A*-ACO (median)', 'verdict'], rows)
+    lines.append('')
     return lines
 
 
