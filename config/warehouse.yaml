@@ -9,10 +9,10 @@
     algorithm: 'aaco'
     # A 0.6 m wide AGV: obstacles grow by its radius before planning.
     robot_radius: 0.3
-    # The colony plans on 0.12 m cells (4 x 4 map cells, blocked when any is) and the
-    # result is smoothed again at full resolution; at 0.03 m a full-resolution
-    # colony needs minutes on a warehouse-sized map.
-    downsample_factor: 4
+    # The colony plans on 0.09 m cells (3 x 3 map cells, blocked when any is; the
+    # factor must be odd) and the result is smoothed again at full resolution; at
+    # 0.03 m a full-resolution plan across the warehouse takes many seconds.
+    downsample_factor: 3
     ant_count: 50
     max_iterations: 60
     stagnation_limit: 10

@@ -1,0 +1,28 @@
+# Shared helpers for the scripts in this folder (sourced, not run).
+# Finds the package's config folder and runs a console script of aaco_planner
+# the way the environment allows: `ros2 run` in a sourced colcon workspace,
+# else the console script on PATH (a virtual environment with the package
+# installed), else `python3 -m` from a source checkout.
+
+AACO_SCRIPT_DIR=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+# Source checkout: scripts/ next to config/; colcon install: share/aaco_planner/{scripts,config}.
+AACO_CONFIG_DIR=$(cd "$AACO_SCRIPT_DIR/../config" 2>/dev/null && pwd || true)
+
+aaco_run() {
+    local name=$1
+    shift
+    local module
+    case $name in
+        planner_node) module=aaco_planner.ros.planner_node ;;
+        map_publisher) module=aaco_planner.ros.map_publisher ;;
+        send_goal) module=aaco_planner.ros.send_goal ;;
+        *) echo "aaco_run: unknown program $name" >&2; return 2 ;;
+    esac
+    if command -v ros2 >/dev/null 2>&1 && ros2 pkg prefix aaco_planner >/dev/null 2>&1; then
+        exec ros2 run aaco_planner "$name" "$@"
+    elif command -v "$name" >/dev/null 2>&1; then
+        exec "$name" "$@"
+    else
+        PYTHONPATH="$AACO_SCRIPT_DIR/..${PYTHONPATH:+:$PYTHONPATH}" exec "${PYTHON:-python3}" -m "$module" "$@"
+    fi
+}
