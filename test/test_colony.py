@@ -415,3 +415,17 @@ def test_inputs_not_mutated():
     assert np.array_equal(cells, cells_before)
     assert np.array_equal(graph.neighbours, tables[0])
     assert np.array_equal(graph.node_cells, tables[1])
+
+
+@pytest.mark.xfail(strict=True, reason='bug: with subnormal eta**beta, u * total rounds up to '
+                   'total and the roulette wheel picks an impassable slot (IndexError)')
+def test_subnormal_weights_never_pick_a_forbidden_slot():
+    # eta**beta * tau is about 3e-323 at the goal: every value is inside CONFIG_FIELDS.
+    blocked = np.zeros((1, 2), dtype=bool)
+    config = PlannerConfig(heuristic_epsilon=1e6, w_start=0.0, gamma=2.69, beta=20.0,
+                           ant_count=50, max_iterations=1, stagnation_limit=0)
+    assert 0.0 < heuristic_eta(np.array([[0, 1]]), (0, 0), (0, 1), config)[0] ** 20.0 < 1e-300
+    graph = build_graph(blocked)
+    out = run_colony(graph, (0, 0), (0, 1), config, np.random.default_rng(0))
+    assert out.best_nodes.tolist() == [graph.node((0, 0)), graph.node((0, 1))]
+    assert out.dead_ants == 0

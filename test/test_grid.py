@@ -328,3 +328,14 @@ def test_input_not_mutated_and_not_aliased():
     assert np.array_equal(data, before)
     data[:] = 100
     assert not grid.blocked.all()
+
+
+@pytest.mark.xfail(strict=True, reason='bug: (1e308 - origin) / resolution is inf and '
+                   'math.floor raises OverflowError')
+def test_world_to_cell_huge_coordinates():
+    grid = GridMap(np.zeros((4, 5), dtype=bool), 0.05)
+    try:
+        row, col = grid.world_to_cell(1e308, 0.1)
+    except ValueError:
+        return        # a ValueError is the documented refusal
+    assert not grid.contains(row, col)

@@ -448,3 +448,14 @@ def test_plan_world_bad_points(point):
         plan_world(grid, point, (0.0, 3.0))
     with pytest.raises(GoalOutsideMapError):
         plan_world(grid, (-0.9, 2.1), point)
+
+
+@pytest.mark.xfail(strict=True, reason='bug: finite but huge coordinates overflow in '
+                   'world_to_cell: OverflowError instead of the typed outside-map error')
+@pytest.mark.parametrize('point', [(1e308, 0.1), (0.1, -1e308)])
+def test_plan_world_huge_coordinates(point):
+    grid = GridMap(np.zeros((5, 5), dtype=bool), 0.05)
+    with pytest.raises(StartOutsideMapError):
+        plan_world(grid, point, (0.1, 0.1))
+    with pytest.raises(GoalOutsideMapError):
+        plan_world(grid, (0.1, 0.1), point)
