@@ -94,6 +94,7 @@ from aaco_planner.ros.parameters import PARAMETERS
 from aaco_planner.ros.parameters import PlannerSettings
 from aaco_planner.ros.parameters import settings_from_values
 from aaco_planner.ros.parameters import validation_problems
+from aaco_planner.ros.parameters import value_problem
 
 __all__ = ['AacoPlannerNode', 'ParameterError', 'NoMapError', 'NoStartError', 'WrongFrameError',
            'InvalidRequestError', 'PlanOutcome', 'DIAGNOSTIC_NAME', 'main']
@@ -254,8 +255,9 @@ class AacoPlannerNode(Node):
             return SetParametersResult(successful=True)
         if self._declaring:
             # Declaration offers one value at a time: check it alone; the cross-field rules
-            # run once every value is declared.
-            problems = validation_problems(offered)
+            # run once every value is declared (the others are not known yet).
+            problems = [problem for name, value in offered.items()
+                        if (problem := value_problem(name, value)) is not None]
         else:
             values = self._parameter_values()
             values.update(offered)
@@ -416,15 +418,8 @@ class AacoPlannerNode(Node):
         start_xy = self._pose_in_frame(start, frame, 'start')
         if not math.isfinite(tolerance_m) or tolerance_m < 0.0:
             raise InvalidRequestError(f'tolerance must be finite and >= 0, got {tolerance_m}')
-        goal_orientation = goal.pose.orientation
-        q = goal_orientation
-        if q.x == 0.0 and q.y == 0.0 and q.z == 0.0 and q.w == 0.0:
-            goal_orientation = None  # no orientation given: face along the last segment
-        else:
-            try:
-                yaw_from_quaternion(goal_orientation, what='goal orientation')
-            except ValueError as exc:
-                raise InvalidRequestError(str(exc)) from None
+        _check_orientation(start, 'start')
+        goal_orientation = goal.pose.orientation if _check_orientation(goal, 'goal') else None
         config = settings.config
         if tolerance_m > 0.0:
             config = config.replace(goal_tolerance_m=tolerance_m)
@@ -503,10 +498,27 @@ class AacoPlannerNode(Node):
         self._diagnostics_pub.publish(array)
 
 
+def _check_orientation(pose: PoseStamped, what: str) -> bool:
+    """
+    Refuse a pose whose orientation is not a normalised rotation about z.
+
+    An all-zero quaternion (an unset orientation) is accepted and reported as
+    False: the Path then ends facing along its last segment.
+    """
+    q = pose.pose.orientation
+    if q.x == 0.0 and q.y == 0.0 and q.z == 0.0 and q.w == 0.0:
+        return False
+    try:
+        yaw_from_quaternion(q, what=f'{what} orientation')
+    except ValueError as exc:
+        raise InvalidRequestError(str(exc)) from None
+    return True
+
+
 def _startup_message(exc: Exception) -> str:
     text = str(exc)
-    if isinstance(exc, InvalidParameterTypeException) and "'INTEGER'" in text \
-            and "'DOUBLE'" in text:
+    if isinstance(exc, InvalidParameterTypeException) and "of type 'INTEGER'" in text \
+            and "expecting type 'DOUBLE'" in text:
         text += ' (write a double with a decimal point, e.g. 5.0 instead of 5)'
     return text
 
