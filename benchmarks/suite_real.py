@@ -35,11 +35,11 @@ MAPS_DIR = Path(__file__).resolve().parents[2] / 'shared' / 'maps'
 #: Moving AI maps and the number of scenarios taken (evenly spaced over the file's
 #: even-1 list, which is sorted by bucket): (full, quick).
 MOVINGAI = {
-    'random-32-32-20': (12, 2),
-    'room-32-32-4': (12, 2),
-    'maze-32-32-2': (12, 2),
-    'den312d': (8, 1),
-    'warehouse-10-20-10-2-1': (6, 1),
+    'random-32-32-20': (30, 2),
+    'room-32-32-4': (30, 2),
+    'maze-32-32-2': (30, 2),
+    'den312d': (30, 1),
+    'warehouse-10-20-10-2-1': (20, 1),
 }
 ROS_MAPS = {
     'Nav2 warehouse': 'ros/nav2_bringup/warehouse.yaml',
