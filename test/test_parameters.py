@@ -1,0 +1,208 @@
+"""The ROS parameter table: names, ranges, validation, snapshots and the shipped files."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from aaco_planner.core.config import CONFIG_FIELDS
+from aaco_planner.core.config import PlannerConfig
+from aaco_planner.ros import parameters as P
+
+REPO = Path(__file__).resolve().parents[1]
+
+ISSUE_NAMES = {
+    'alpha', 'beta', 'rho', 'q', 'ant_count', 'max_iterations', 'pruning_k',
+    'stagnation_limit', 'tau_base', 'tau_astar', 'elite_weight', 'heuristic', 'w_start',
+    'w_goal', 'heuristic_epsilon', 'gamma', 'smoothing', 'robot_radius', 'occupied_threshold',
+    'allow_unknown', 'goal_tolerance', 'max_planning_time', 'seed', 'path_resolution',
+    'algorithm',
+}
+
+
+def test_table_has_every_name_the_issue_asks_for():
+    assert ISSUE_NAMES <= set(P.PARAMETER_BY_NAME)
+    assert len(P.PARAMETER_BY_NAME) == len(P.PARAMETERS)
+
+
+def test_every_core_field_is_one_parameter_with_the_core_range():
+    by_field = {spec.core_field: spec for spec in P.PARAMETERS if spec.core_field}
+    assert set(by_field) == {f.name for f in CONFIG_FIELDS}
+    for field in CONFIG_FIELDS:
+        spec = by_field[field.name]
+        assert (spec.type, spec.default, spec.min, spec.max, spec.choices,
+                spec.min_exclusive) == (field.type, field.default, field.min, field.max,
+                                        field.choices, field.min_exclusive), field.name
+
+
+@pytest.mark.parametrize('name, field, unit', [
+    ('goal_tolerance', 'goal_tolerance_m', '[m]'),
+    ('max_planning_time', 'max_planning_time_s', '[s]'),
+    ('robot_radius', None, '[m]'),
+    ('path_resolution', None, '[m]'),
+])
+def test_unitless_names_state_their_unit(name, field, unit):
+    spec = P.PARAMETER_BY_NAME[name]
+    assert spec.core_field == field
+    assert unit in spec.description
+
+
+def test_topic_names_are_read_only_and_algorithm_values_are_not():
+    for spec in P.PARAMETERS:
+        if spec.name.endswith(('_topic', '_service')) or spec.name == \
+                'map_subscribe_transient_local':
+            assert spec.read_only, spec.name
+        if spec.name in ISSUE_NAMES:
+            assert not spec.read_only, spec.name
+
+
+def test_defaults_are_valid_and_give_the_core_defaults():
+    assert P.validation_problems(P.default_values()) == []
+    settings = P.settings_from_values({})
+    assert settings.config == PlannerConfig()
+    assert settings.robot_radius_m == P.PARAMETER_BY_NAME['robot_radius'].default
+    assert settings.occupied_threshold == 65
+    assert settings.allow_unknown is False
+
+
+@pytest.mark.parametrize('name, value, words', [
+    ('beta', -1.0, ['beta', '>= 0']),
+    ('beta', 21.0, ['beta', '<= 20']),
+    ('beta', 'x', ['beta', 'double']),
+    ('beta', 5, ['beta', 'double', 'write 5.0']),
+    ('alpha', math.nan, ['alpha', 'finite']),
+    ('alpha', math.inf, ['alpha', 'finite']),
+    ('q', 0.0, ['q', '> 0']),
+    ('ant_count', 0, ['ant_count', '>= 1']),
+    ('ant_count', 1.5, ['ant_count', 'integer']),
+    ('ant_count', True, ['ant_count', 'integer']),
+    ('algorithm', 'dijkstra', ['algorithm', 'aaco', 'aco', 'astar']),
+    ('heuristic', 3, ['heuristic', 'string']),
+    ('allow_unknown', 1, ['allow_unknown', 'bool']),
+    ('occupied_threshold', 101, ['occupied_threshold', '<= 100']),
+    ('robot_radius', -0.1, ['robot_radius', '>= 0']),
+    ('map_topic', '', ['map_topic', 'empty']),
+    ('no_such_parameter', 1.0, ['unknown', 'no_such_parameter']),
+])
+def test_bad_values_are_refused_with_a_reason(name, value, words):
+    problem = P.value_problem(name, value)
+    assert problem is not None
+    for word in words:
+        assert word in problem
+    assert P.validation_problems({name: value}) != []
+    with pytest.raises(ValueError):
+        P.settings_from_values({name: value})
+
+
+def test_range_ends_are_accepted():
+    for spec in P.PARAMETERS:
+        if spec.type not in (int, float) or spec.min is None:
+            continue
+        ends = [spec.max] if spec.min_exclusive else [spec.min, spec.max]
+        for end in ends:
+            value = spec.type(end)
+            assert P.value_problem(spec.name, value) is None, (spec.name, value)
+
+
+@pytest.mark.parametrize('values, words', [
+    ({'tau_base': 20.0, 'tau_astar': 10.0}, ['tau_astar', 'tau_base']),
+    ({'max_iterations': 5, 'stagnation_limit': 6}, ['stagnation_limit', 'max_iterations']),
+])
+def test_cross_field_rules_are_checked(values, words):
+    problems = P.validation_problems(values)
+    assert problems
+    for word in words:
+        assert word in '; '.join(problems)
+
+
+def test_valid_cross_field_combination_is_accepted():
+    assert P.validation_problems({'tau_base': 20.0, 'tau_astar': 30.0}) == []
+
+
+def test_snapshot_maps_ros_names_to_core_fields_and_is_immutable():
+    settings = P.settings_from_values({'goal_tolerance': 0.7, 'max_planning_time': 2.5,
+                                       'beta': 5.0, 'robot_radius': 0.45,
+                                       'path_resolution': 0.2})
+    assert settings.config.goal_tolerance_m == 0.7
+    assert settings.config.max_planning_time_s == 2.5
+    assert settings.config.beta == 5.0
+    assert settings.robot_radius_m == 0.45
+    assert settings.path_resolution_m == 0.2
+    assert settings.map_key() == (0.45, 65, False)
+    with pytest.raises(TypeError):
+        settings.values['beta'] = 1.0
+    with pytest.raises(Exception):
+        settings.robot_radius_m = 1.0
+
+
+def test_descriptors_carry_ranges_choices_and_read_only():
+    pytest.importorskip('rcl_interfaces')
+    from rcl_interfaces.msg import ParameterType
+
+    beta = P.descriptor(P.PARAMETER_BY_NAME['beta'])
+    assert beta.type == ParameterType.PARAMETER_DOUBLE
+    assert len(beta.floating_point_range) == 1
+    rng = beta.floating_point_range[0]
+    assert (rng.from_value, rng.to_value, rng.step) == (0.0, 20.0, 0.0)
+    ants = P.descriptor(P.PARAMETER_BY_NAME['ant_count'])
+    assert ants.type == ParameterType.PARAMETER_INTEGER
+    assert (ants.integer_range[0].from_value, ants.integer_range[0].to_value,
+            ants.integer_range[0].step) == (1, 1000, 0)
+    algorithm = P.descriptor(P.PARAMETER_BY_NAME['algorithm'])
+    assert algorithm.type == ParameterType.PARAMETER_STRING
+    assert 'aaco, aco, astar' in algorithm.additional_constraints
+    q = P.descriptor(P.PARAMETER_BY_NAME['q'])
+    assert '(0,' in q.additional_constraints
+    assert P.descriptor(P.PARAMETER_BY_NAME['map_topic']).read_only
+    assert not P.descriptor(P.PARAMETER_BY_NAME['beta']).read_only
+    assert [name for name, _, _ in P.declarations()] == [s.name for s in P.PARAMETERS]
+
+
+def _load_params_file(name: str) -> dict:
+    yaml = pytest.importorskip('yaml')
+    document = yaml.safe_load((REPO / 'config' / name).read_text())
+    assert list(document) == ['/aaco_planner']
+    return document['/aaco_planner']['ros__parameters']
+
+
+def test_default_params_file_has_every_default_with_its_type():
+    values = _load_params_file('aaco_planner.yaml')
+    assert set(values) == set(P.PARAMETER_BY_NAME)
+    for name, value in values.items():
+        default = P.PARAMETER_BY_NAME[name].default
+        assert type(value) is type(default) and value == default, name
+
+
+def test_default_params_file_is_the_generated_text():
+    text = (REPO / 'config' / 'aaco_planner.yaml').read_text()
+    assert text == P.defaults_yaml(), (
+        'config/aaco_planner.yaml is out of date; regenerate it with '
+        'python -m aaco_planner.ros.parameters --yaml > config/aaco_planner.yaml')
+
+
+def test_warehouse_params_file_is_valid_and_typed():
+    values = _load_params_file('warehouse.yaml')
+    assert values
+    for name, value in values.items():
+        assert P.value_problem(name, value) is None, name
+    assert P.validation_problems(values) == []
+    settings = P.settings_from_values(values)
+    assert settings.config.downsample_factor > 1
+
+
+def test_markdown_table_lists_every_parameter_once():
+    table = P.markdown_table()
+    rows = [line for line in table.splitlines()[2:] if line.startswith('| `')]
+    assert [row.split('`')[1] for row in rows] == [spec.name for spec in P.PARAMETERS]
+    assert '| `beta` | double | `7.0` | range [0, 20] |' in table
+
+
+def test_readme_parameter_table_matches_the_code():
+    readme = REPO / 'README.md'
+    if not readme.exists():
+        pytest.skip('README.md is not written yet')
+    assert P.markdown_table() in readme.read_text(), (
+        'the README parameter table differs from the code; paste the output of '
+        'python -m aaco_planner.ros.parameters')
