@@ -136,13 +136,12 @@ def test_reasons_are_distinct(session):
     assert len(set(texts)) == len(texts), reasons
 
 
-@pytest.mark.xfail(strict=True, reason='bug: a start pose with a non-normalised (or NaN) '
-                   'quaternion is accepted; only the goal orientation is checked')
 @pytest.mark.parametrize('quaternion', [(0.0, 0.0, 0.0, 2.0), (0.0, 0.0, NAN, 1.0)],
                          ids=['not_normalised', 'nan'])
 def test_start_quaternion_is_checked(session, quaternion):
     diag = _refused(session, pose(*FREE_A, quaternion=quaternion), pose(*FREE_B))
     assert diag['status'] == 'invalid_request'
+    assert 'start' in diag['reason']
 
 
 def test_no_map_yet(mapless):
