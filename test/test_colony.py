@@ -429,3 +429,15 @@ def test_subnormal_weights_never_pick_a_forbidden_slot():
     out = run_colony(graph, (0, 0), (0, 1), config, np.random.default_rng(0))
     assert out.best_nodes.tolist() == [graph.node((0, 0)), graph.node((0, 1))]
     assert out.dead_ants == 0
+
+
+@pytest.mark.xfail(strict=True, reason='bug: eta**beta overflows to inf, so r = inf and the '
+                   'roulette wheel picks an impassable slot (IndexError)')
+def test_huge_eta_never_picks_a_forbidden_slot():
+    blocked = np.zeros((1, 3), dtype=bool)
+    config = PlannerConfig(heuristic_epsilon=1e-6, w_start=0.0, gamma=10.0, beta=20.0,
+                           ant_count=5, max_iterations=1, stagnation_limit=0)
+    graph = build_graph(blocked)
+    with np.errstate(over='ignore', invalid='ignore'):
+        out = run_colony(graph, (0, 0), (0, 2), config, np.random.default_rng(0))
+    assert graph.node_cells[out.best_nodes].tolist() == [[0, 0], [0, 1], [0, 2]]
