@@ -417,8 +417,6 @@ def test_inputs_not_mutated():
     assert np.array_equal(graph.node_cells, tables[1])
 
 
-@pytest.mark.xfail(strict=True, reason='bug: with subnormal eta**beta, u * total rounds up to '
-                   'total and the roulette wheel picks an impassable slot (IndexError)')
 def test_subnormal_weights_never_pick_a_forbidden_slot():
     # eta**beta * tau is about 3e-323 at the goal: every value is inside CONFIG_FIELDS.
     blocked = np.zeros((1, 2), dtype=bool)
@@ -431,8 +429,6 @@ def test_subnormal_weights_never_pick_a_forbidden_slot():
     assert out.dead_ants == 0
 
 
-@pytest.mark.xfail(strict=True, reason='bug: eta**beta overflows to inf, so r = inf and the '
-                   'roulette wheel picks an impassable slot (IndexError)')
 def test_huge_eta_never_picks_a_forbidden_slot():
     blocked = np.zeros((1, 3), dtype=bool)
     config = PlannerConfig(heuristic_epsilon=1e-6, w_start=0.0, gamma=10.0, beta=20.0,

@@ -330,8 +330,6 @@ def test_input_not_mutated_and_not_aliased():
     assert not grid.blocked.all()
 
 
-@pytest.mark.xfail(strict=True, reason='bug: (1e308 - origin) / resolution is inf and '
-                   'math.floor raises OverflowError')
 def test_world_to_cell_huge_coordinates():
     grid = GridMap(np.zeros((4, 5), dtype=bool), 0.05)
     try:

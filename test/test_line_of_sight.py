@@ -260,8 +260,6 @@ def test_sampled_bad_step(step):
         segments_clear_sampled(np.zeros((2, 2), bool), [(0, 0)], [(1, 1)], step)
 
 
-@pytest.mark.xfail(strict=True, reason='bug: a tiny step overflows the sample count to 1 '
-                   'sample per segment, so only the endpoints are checked')
 def test_sampled_tiny_step_never_walks_through_a_wall():
     blocked = np.zeros((1, 5), dtype=bool)
     blocked[0, 2] = True

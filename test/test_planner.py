@@ -287,16 +287,13 @@ def test_nearest_free_cell():
     assert diag == (2, 3)
 
 
-@pytest.mark.xfail(strict=True, reason='bug: los_sample_step = 1e-9 (allowed by the table) '
-                   'makes the sampled test allocate ~100 GiB: MemoryError, not a plan or a '
-                   'PlanningError')
 def test_tiny_sample_step():
+    # A step that would need billions of samples per segment is refused up front.
+    with pytest.raises(InvalidConfigError, match='los_sample_step'):
+        PlannerConfig(algorithm='astar', smoothing='sampled', los_sample_step=1e-9)
     grid = GridMap(np.zeros((5, 5), dtype=bool))
-    config = PlannerConfig(algorithm='astar', smoothing='sampled', los_sample_step=1e-9)
-    try:
-        result = plan(grid, (0, 0), (4, 3), config)
-    except PlanningError:
-        return
+    config = PlannerConfig(algorithm='astar', smoothing='sampled', los_sample_step=0.01)
+    result = plan(grid, (0, 0), (4, 3), config)
     assert path_is_clear(grid.blocked, result.waypoints_cells)
 
 
@@ -450,8 +447,6 @@ def test_plan_world_bad_points(point):
         plan_world(grid, (-0.9, 2.1), point)
 
 
-@pytest.mark.xfail(strict=True, reason='bug: finite but huge coordinates overflow in '
-                   'world_to_cell: OverflowError instead of the typed outside-map error')
 @pytest.mark.parametrize('point', [(1e308, 0.1), (0.1, -1e308)])
 def test_plan_world_huge_coordinates(point):
     grid = GridMap(np.zeros((5, 5), dtype=bool), 0.05)

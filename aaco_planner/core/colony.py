@@ -33,7 +33,8 @@ from numpy.typing import NDArray
 from .astar import NEIGHBOUR_OFFSETS, STEP_COSTS
 from .config import PlannerConfig
 
-__all__ = ['ColonyGraph', 'ColonyOutcome', 'build_graph', 'heuristic_eta', 'run_colony',
+__all__ = ['ColonyGraph', 'ColonyOutcome', 'build_graph', 'heuristic_eta', 'heuristic_log_eta',
+           'run_colony',
            'TAU_FLOOR']
 
 #: Smallest pheromone value kept on an edge (numerical guard, ours).
@@ -104,26 +105,34 @@ def build_graph(blocked: NDArray[np.bool_],
     return ColonyGraph((height, width), node_cells, node_of, neighbours)
 
 
-def heuristic_eta(node_cells: NDArray[np.intp], start: tuple[int, int], goal: tuple[int, int],
-                  config: PlannerConfig) -> NDArray[np.float64]:
+def heuristic_log_eta(node_cells: NDArray[np.intp], start: tuple[int, int],
+                      goal: tuple[int, int], config: PlannerConfig) -> NDArray[np.float64]:
     """
-    Return the heuristic ``eta_j`` of every node for ``config.heuristic``.
+    Return ``log(eta_j)`` of every node for ``config.heuristic``.
 
     ``goal``: ``1 / d(j, E)``, with the goal itself taken as half a cell away
     (ours: ``1 / 0`` has no value).  ``bidirectional``:
     ``1 / (d(S, j) + d(j, E))``.  ``bidirectional_enhanced``:
     ``1 / (w_start d(S, j) + w_goal d(j, E) + epsilon)**gamma``, with the base
     kept above 1e-9 cells for the same reason.  Distances are Euclidean [cells].
+    Logarithms, because ``eta**beta`` can overflow or underflow float64 within
+    the allowed parameter ranges while the ratios that decide a move cannot.
     """
     cells = node_cells.astype(np.float64)
     d_goal = np.hypot(cells[:, 0] - goal[0], cells[:, 1] - goal[1])
     d_start = np.hypot(cells[:, 0] - start[0], cells[:, 1] - start[1])
     if config.heuristic == 'goal':
-        return 1.0 / np.maximum(d_goal, 0.5)
+        return -np.log(np.maximum(d_goal, 0.5))
     if config.heuristic == 'bidirectional':
-        return 1.0 / np.maximum(d_start + d_goal, 0.5)
+        return -np.log(np.maximum(d_start + d_goal, 0.5))
     base = config.w_start * d_start + config.w_goal * d_goal + config.heuristic_epsilon
-    return np.maximum(base, 1e-9) ** (-config.gamma)
+    return -config.gamma * np.log(np.maximum(base, 1e-9))
+
+
+def heuristic_eta(node_cells: NDArray[np.intp], start: tuple[int, int], goal: tuple[int, int],
+                  config: PlannerConfig) -> NDArray[np.float64]:
+    """Return the heuristic ``eta_j`` of every node; see :func:`heuristic_log_eta`."""
+    return np.exp(heuristic_log_eta(node_cells, start, goal, config))
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,8 +223,13 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
     nbr_s = np.take_along_axis(nbr, order, axis=1)
     valid_s = nbr_s >= 0
     cost_s = STEP_COSTS[order]
-    eta_beta = heuristic_eta(graph.node_cells, start, goal, config) ** config.beta
-    heur_s = np.where(valid_s, eta_beta[np.where(valid_s, nbr_s, 0)], 0.0)
+    # eta_j**beta per slot, scaled so each node's best slot is 1: only ratios
+    # within a node's row matter to the roulette wheel, and this keeps them finite.
+    log_heur = config.beta * heuristic_log_eta(graph.node_cells, start, goal, config)
+    log_heur_s = np.where(valid_s, log_heur[np.where(valid_s, nbr_s, 0)], -np.inf)
+    row_max = log_heur_s.max(axis=1, keepdims=True)
+    row_max[~np.isfinite(row_max)] = 0.0
+    heur_s = np.exp(log_heur_s - row_max)
     prune_k = config.pruning_k if config.pruning_k < 8 else 0
 
     tau = np.full((n_nodes, 8), config.tau_base, dtype=np.float64)
@@ -283,6 +297,9 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
                     break
             r = rng.random(len(act))
             r *= total
+            # u * total can round up to total (subnormal weights); stay below it so
+            # the wheel always lands on a slot of positive weight.
+            np.minimum(r, np.nextafter(total, 0.0), out=r)
             choice = (cw <= r[:, None]).sum(1)
             np.minimum(choice, 7, out=choice)
             nxt = cand[slot_rows[:len(act)], choice]

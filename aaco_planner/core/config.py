@@ -79,7 +79,7 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 choices=SHORTCUT_MODES),
     ConfigField('los_sample_step', float, 0.5,
                 'sample spacing delta of the sampled line-of-sight test [cells]',
-                0.0, 10.0, min_exclusive=True),
+                0.01, 10.0),
     ConfigField('goal_tolerance_m', float, 0.5,
                 'a blocked goal moves to the nearest free cell within this distance [m]',
                 0.0, 1e3),
@@ -87,8 +87,9 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 'a blocked start (e.g. inside inflation) escapes to the nearest free cell '
                 'within this distance [m]', 0.0, 1e3),
     ConfigField('max_planning_time_s', float, 0.0,
-                'planning time budget [s]; when it runs out the best path so far is returned; '
-                '0 is no budget', 0.0, 3600.0),
+                'planning time budget [s] for the colony; when it runs out the best path so '
+                'far (A*\'s at least, which always completes) is returned; 0 is no budget',
+                0.0, 3600.0),
     ConfigField('seed', int, -1, 'random seed; -1 draws a fresh one per plan', -1, 2**31 - 1),
     ConfigField('downsample_factor', int, 1,
                 'plan on a grid coarser by this odd factor (a coarse cell is blocked '

@@ -51,6 +51,15 @@ def occupancy_to_blocked(values: NDArray[np.int8], *, occupied_threshold: int = 
     return blocked
 
 
+def _cell_index(position_cells: float, size: int) -> int:
+    """Floor a position to a cell index, clamped to ``-1..size`` (far outside stays outside)."""
+    if not position_cells >= 0.0:  # also NaN from inf - inf
+        return -1
+    if position_cells >= size:
+        return size
+    return int(math.floor(position_cells))
+
+
 @dataclass(frozen=True, eq=False)
 class GridMap:
     """
@@ -194,7 +203,8 @@ class GridMap:
         """
         Return the ``(row, col)`` of the cell containing the world point.
 
-        The result may lie outside the map; check it with :meth:`contains`.
+        The result may lie outside the map (indices are clamped to -1 and
+        ``height``/``width`` there); check it with :meth:`contains`.
 
         Raises
         ------
@@ -204,9 +214,9 @@ class GridMap:
         """
         if not (math.isfinite(x_m) and math.isfinite(y_m)):
             raise ValueError(f'world point must be finite, got ({x_m}, {y_m})')
-        col = math.floor((x_m - self.origin_x_m) / self.resolution_m)
-        row = math.floor((y_m - self.origin_y_m) / self.resolution_m)
-        return int(row), int(col)
+        col = _cell_index((x_m - self.origin_x_m) / self.resolution_m, self.width)
+        row = _cell_index((y_m - self.origin_y_m) / self.resolution_m, self.height)
+        return row, col
 
     def cell_to_world(self, row: float, col: float) -> tuple[float, float]:
         """Return the world ``(x, y)`` [m] of the centre of cell ``(row, col)``."""

@@ -15,7 +15,10 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['segment_is_clear', 'segments_clear', 'segments_clear_sampled', 'touched_cells']
+#: Smallest sample spacing of the sampled test [cells]; finer ones only cost memory.
+MIN_SAMPLE_STEP = 0.01
+
+__all__ = ['MIN_SAMPLE_STEP', 'segment_is_clear', 'segments_clear', 'segments_clear_sampled', 'touched_cells']
 
 
 def _as_pairs(points: ArrayLike) -> NDArray[np.int64]:
@@ -133,8 +136,8 @@ def segments_clear_sampled(blocked: NDArray[np.bool_], starts: ArrayLike, ends: 
     are each looked up in the cell containing them.  Such a test can step over
     a cell the segment only clips; :func:`segments_clear` cannot.
     """
-    if not step_cells > 0 or not math.isfinite(step_cells):
-        raise ValueError(f'step_cells must be finite and > 0, got {step_cells}')
+    if not math.isfinite(step_cells) or step_cells < MIN_SAMPLE_STEP:
+        raise ValueError(f'step_cells must be finite and >= {MIN_SAMPLE_STEP}, got {step_cells}')
     starts = _as_pairs(starts).astype(np.float64)
     ends = _as_pairs(ends).astype(np.float64)
     if len(starts) == 0:

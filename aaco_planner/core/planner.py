@@ -227,7 +227,7 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
             if factor > 1:
                 # The coarse grid may close a gap the full grid leaves open.
                 return plan(grid, requested_start, requested_goal,
-                            config.replace(downsample_factor=1))
+                            _full_resolution(config, t_begin))
             raise NoPathError(
                 f'no path from cell {start} to cell {goal}: they are not connected on the '
                 f'inflated map') from None
@@ -282,7 +282,7 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         # the full-resolution plan is the one to trust.
         if factor > 1:
             return plan(grid, requested_start, requested_goal,
-                        config.replace(downsample_factor=1))
+                        _full_resolution(config, t_begin))
         raise NoPathError(f'internal check failed: the path from {start} to {goal} touches a '
                           f'blocked cell; refusing to return it')
 
@@ -312,6 +312,14 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
                    astar_len_cells, iteration, iterations_run, history * factor, dead,
                    (t_astar, t_colony, t_smooth), t_begin, start, goal, requested_start,
                    requested_goal, source, pheromone, moved)
+
+
+def _full_resolution(config: PlannerConfig, t_begin: float) -> PlannerConfig:
+    """Return ``config`` at full resolution, with what is left of its time budget."""
+    budget = config.max_planning_time_s
+    if budget > 0:
+        budget = max(budget - (time.perf_counter() - t_begin), 1e-6)
+    return config.replace(downsample_factor=1, max_planning_time_s=budget)
 
 
 def _join(start: tuple[int, int], cells: NDArray[np.intp],

@@ -32,7 +32,9 @@ class PlanResult:
     reason : str
         One human-readable sentence on how the plan ended.
     raw_cells : ndarray of intp, shape (N, 2)
-        The chosen 8-connected cell path, start first.
+        The chosen 8-connected cell path, start first.  With
+        ``downsample_factor`` f > 1 it is the coarse path's cell centres (f
+        cells apart) joined to the exact start and goal cells.
     waypoints_cells : ndarray of intp, shape (K, 2)
         The smoothed waypoints (a subsequence of ``raw_cells``).
     waypoints_world : ndarray of float64, shape (K, 2)
@@ -49,7 +51,8 @@ class PlanResult:
     iterations_run : int
         Colony iterations executed.
     best_length_per_iteration : ndarray of float64
-        Best raw length found so far, after each iteration [cells].
+        Best raw length found so far, after each iteration [cells] (with
+        ``downsample_factor`` f > 1: coarse lengths times f).
     dead_ants : int
         Ants that ended without reaching the goal, over all iterations.
     time_astar_s, time_colony_s, time_smoothing_s, time_total_s : float
