@@ -115,6 +115,14 @@ def test_a_full_turn_of_yaw_is_not_a_rotation():
     assert grid.shape == (3, 4)
 
 
+@pytest.mark.parametrize('resolution', [0.05, 0.1, 0.03, 0.025, 1.0])
+def test_float32_resolution_reads_as_the_decimal_the_author_wrote(resolution):
+    sent = float(np.float32(resolution))    # what arrives over DDS
+    assert sent != resolution or resolution in (0.025, 1.0)
+    grid = grid_from_occupancy_grid(_map(VALUES, resolution=sent))
+    assert grid.resolution_m == resolution
+
+
 def test_grid_to_message_round_trip():
     rng = np.random.default_rng(3)
     grid = GridMap(rng.random((7, 9)) < 0.3, 0.05, -1.5, 2.25)

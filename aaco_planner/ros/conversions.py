@@ -111,6 +111,21 @@ def occupancy_data_view(msg: OccupancyGrid) -> NDArray[np.integer]:
     return view
 
 
+def _float32_decimal(value: float) -> float:
+    """
+    Return the shortest decimal that a float32 field's value stands for.
+
+    ``MapMetaData.resolution`` is float32: 0.05 arrives as 0.0500000007...,
+    and a 0.3 m radius would then be 5.99999992 cells, losing the ring of cells
+    exactly 6 cells away.  The shortest decimal that rounds to the same
+    float32 (0.05) is what the map's author wrote.
+    """
+    value = float(value)
+    if not math.isfinite(value):
+        return value
+    return float(str(np.float32(value)))
+
+
 def grid_from_occupancy_grid(msg: OccupancyGrid, *, occupied_threshold: int = 65,
                              allow_unknown: bool = False,
                              max_cells: int = DEFAULT_MAX_MAP_CELLS) -> GridMap:
@@ -128,6 +143,12 @@ def grid_from_occupancy_grid(msg: OccupancyGrid, *, occupied_threshold: int = 65
     max_cells : int
         Largest accepted ``width * height``, checked before the data is read.
 
+    Notes
+    -----
+    The float32 resolution is read as the shortest decimal that rounds to it
+    (0.05, not 0.0500000007), so radii and distances in metres convert to the
+    cell counts their author meant.
+
     Raises
     ------
     InvalidMapError
@@ -144,7 +165,7 @@ def grid_from_occupancy_grid(msg: OccupancyGrid, *, occupied_threshold: int = 65
     if width * height > max_cells:
         raise InvalidMapError(f'map of {width} x {height} = {width * height} cells exceeds '
                               f'max_map_cells = {max_cells}')
-    resolution = float(info.resolution)
+    resolution = _float32_decimal(info.resolution)
     if not math.isfinite(resolution) or resolution <= 0.0:
         raise InvalidMapError(f'map resolution must be finite and > 0, got {resolution}')
     origin = info.origin
