@@ -306,3 +306,32 @@ def test_the_clearance_check_catches_a_path_through_the_wall(session):
     beside = Path()
     beside.poses = [pose(1.5, -1.85), pose(1.75, -1.85)]  # stops short of its inflation
     assert path_segments_clear(beside, session.inflated) == []
+
+
+def test_publish_pheromone_sends_the_last_plans_pheromone(session, params):
+    from nav_msgs.msg import OccupancyGrid
+    from rclpy.qos import DurabilityPolicy
+    from rclpy.qos import QoSProfile
+    from rclpy.qos import ReliabilityPolicy
+
+    received = []
+    session.ros.node.create_subscription(
+        OccupancyGrid, 'pheromone_map', received.append,
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    _, diag = session.ros.make_plan(pose(*FREE_A), pose(*FREE_B))
+    time.sleep(0.5)
+    assert received == []          # off by default
+    try:
+        (result,) = _set(params, publish_pheromone=True)
+        assert result.successful, result.reason
+        _, diag = session.ros.make_plan(pose(*FREE_A), pose(*FREE_B))
+        assert diag['status'] == 'success'
+        assert session.ros.wait_until(lambda: bool(received), 10.0)
+    finally:
+        _set(params, publish_pheromone=False)
+    msg = received[-1]
+    values = np.frombuffer(msg.data, np.int8)
+    assert (msg.info.width, msg.info.height) == (60, 40)
+    assert values.min() >= 0 and values.max() == 100
+    assert msg.header.frame_id == 'map'
