@@ -2,7 +2,8 @@
 # Finds the package's config folder and runs a console script of aaco_planner
 # the way the environment allows: `ros2 run` in a sourced colcon workspace,
 # else the console script on PATH (a virtual environment with the package
-# installed), else `python3 -m` from a source checkout.
+# installed), else the checkout's .venv (made by `make demo`), else
+# `python3 -m` from a source checkout.
 
 AACO_SCRIPT_DIR=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 # Source checkout: scripts/ next to config/; colcon install: share/aaco_planner/{scripts,config}.
@@ -22,6 +23,9 @@ aaco_run() {
         exec ros2 run aaco_planner "$name" "$@"
     elif command -v "$name" >/dev/null 2>&1; then
         exec "$name" "$@"
+    elif [ -x "$AACO_SCRIPT_DIR/../.venv/bin/$name" ]; then
+        # the virtual environment that `make demo` / `make test` create
+        exec "$AACO_SCRIPT_DIR/../.venv/bin/$name" "$@"
     else
         PYTHONPATH="$AACO_SCRIPT_DIR/..${PYTHONPATH:+:$PYTHONPATH}" exec "${PYTHON:-python3}" -m "$module" "$@"
     fi
