@@ -222,8 +222,33 @@ def path_xy(path) -> np.ndarray:
                     dtype=np.float64).reshape(-1, 2)
 
 
+#: Tolerance [cells] of the path check: OccupancyGrid's resolution is a float32.
+_TOL = 1e-4
+
+
+def _touched_by_point(rc: np.ndarray) -> list[tuple[int, int]]:
+    """Return every cell whose closed square contains the continuous cell point ``rc``."""
+    options = []
+    for v in rc:
+        low = math.floor(v + 0.5 - _TOL)
+        high = math.floor(v + 0.5 + _TOL)
+        options.append({low, high})
+    return [(r, c) for r in options[0] for c in options[1]]
+
+
 def path_is_clear_on(path, inflated: OccupancyGrid) -> bool:
-    """Tell whether every segment of ``path`` is clear on the inflated grid message."""
+    """
+    Tell whether ``path`` is clear on the inflated grid message, exactly.
+
+    The node's Path runs along straight segments between cell centres (the
+    waypoints), sampled every ``path_resolution``; only the first and last
+    piece may start or end off a centre, inside the waypoint's cell.  The
+    check: every pose lies in free cells only; the centre-to-centre segments
+    are clear under the exact line-of-sight test; every other pose lies on
+    the segment between its neighbouring centres (so the samples follow the
+    checked segments), or before the first / after the last centre inside
+    that centre's cell.
+    """
     from aaco_planner.core.line_of_sight import segments_clear
 
     xy = path_xy(path)
@@ -232,16 +257,35 @@ def path_is_clear_on(path, inflated: OccupancyGrid) -> bool:
     res = inflated.info.resolution
     ox, oy = inflated.info.origin.position.x, inflated.info.origin.position.y
     cells = np.column_stack([(xy[:, 1] - oy) / res - 0.5, (xy[:, 0] - ox) / res - 0.5])
-    rc = np.floor(cells + 0.5).astype(np.intp)
     blocked = blocked_of(inflated)
     h, w = blocked.shape
-    if np.any(rc < 0) or np.any(rc[:, 0] >= h) or np.any(rc[:, 1] >= w):
+    for point in cells:
+        for r, c in _touched_by_point(point):
+            if not (0 <= r < h and 0 <= c < w) or blocked[r, c]:
+                return False
+    centre = np.all(np.abs(cells - np.rint(cells)) < _TOL, axis=1)
+    index = np.flatnonzero(centre)
+    if len(index) == 0:
+        return len({tuple(np.floor(p + 0.5).astype(int)) for p in cells}) == 1
+    waypoints = np.rint(cells[index]).astype(np.int64)
+    if len(waypoints) > 1 and not np.all(segments_clear(blocked, waypoints[:-1],
+                                                        waypoints[1:])):
         return False
-    if np.any(blocked[rc[:, 0], rc[:, 1]]):
-        return False
-    if len(xy) == 1:
-        return True
-    return bool(np.all(segments_clear(blocked, cells[:-1], cells[1:])))
+    for i, point in enumerate(cells):
+        k = np.searchsorted(index, i)
+        if k < len(index) and index[k] == i:
+            continue
+        if k == 0 or k == len(index):  # before the first or after the last centre
+            anchor = cells[index[0] if k == 0 else index[-1]]
+            if np.any(np.abs(point - anchor) > 0.5 + _TOL):
+                return False
+            continue
+        a, b = cells[index[k - 1]], cells[index[k]]
+        d = b - a
+        t = float(np.dot(point - a, d) / np.dot(d, d))
+        if not (-_TOL <= t <= 1 + _TOL) or np.linalg.norm(a + t * d - point) > _TOL:
+            return False
+    return True
 
 
 class RosSide:
@@ -328,6 +372,22 @@ class RosSide:
         """Wait for ``make_plan`` to appear."""
         return self.client.wait_for_service(timeout_sec=timeout_s)
 
+    def make_plan_async(self, start: PoseStamped, goal: PoseStamped, tolerance: float = 0.0,
+                        client=None):
+        """Send a ``make_plan`` request; return its future."""
+        request = GetPlan.Request(start=start, goal=goal, tolerance=float(tolerance))
+        return (client or self.client).call_async(request)
+
+    def wait_future(self, future, timeout_s: float, client=None):
+        """Wait for ``future``; on timeout forget the request and raise TimeoutError."""
+        deadline = time.monotonic() + timeout_s
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        if not future.done():
+            (client or self.client).remove_pending_request(future)
+            raise TimeoutError(f'make_plan did not answer within {timeout_s} s')
+        return future.result()
+
     def make_plan(self, start: PoseStamped, goal: PoseStamped, tolerance: float = 0.0,
                   timeout_s: float = 30.0):
         """
@@ -335,18 +395,11 @@ class RosSide:
 
         ``diagnostics`` is the ``/diagnostics`` entry that the plan produced
         (the node publishes it before it answers), or None if none came
-        within a second after the answer.
+        within two seconds after the answer.  Meant for one caller at a time.
         """
         before = self.count('diagnostics')
-        request = GetPlan.Request(start=start, goal=goal, tolerance=float(tolerance))
-        future = self.client.call_async(request)
-        deadline = time.monotonic() + timeout_s
-        while not future.done() and time.monotonic() < deadline:
-            time.sleep(0.005)
-        if not future.done():
-            self.client.remove_pending_request(future)
-            raise TimeoutError(f'make_plan did not answer within {timeout_s} s')
-        path = future.result().plan
+        future = self.make_plan_async(start, goal, tolerance)
+        path = self.wait_future(future, timeout_s).plan
         self.wait_until(lambda: self.count('diagnostics') > before, 2.0)
         with self.lock:
             diag = self.diagnostics[-1] if len(self.diagnostics) > before else None

@@ -1,0 +1,298 @@
+"""
+Faults (issue 6, item 5): a map arriving mid-plan, SIGTERM, restarts, the time budget.
+
+* A new map arriving while a plan runs is received at once (``inflated_map``
+  comes before the plan's answer); the running plan finishes on its snapshot
+  (map and parameters) and the next plan uses the new map.
+* SIGTERM during a plan, or while the node starts, ends it with exit 0 and no
+  traceback.
+* The node restarted while clients keep asking: they recover.
+* ``max_planning_time`` is honoured under load (concurrent requests while
+  the map is republished): status ``timeout`` with its reason, each answer
+  within the budget plus a margin per request queued before it.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
+
+from reliability_ros import fresh_domain_id  # noqa: E402
+from reliability_ros import occupancy_msg  # noqa: E402
+from reliability_ros import path_is_clear_on  # noqa: E402
+from reliability_ros import path_xy  # noqa: E402
+from reliability_ros import PlannerProcess  # noqa: E402
+from reliability_ros import pose  # noqa: E402
+from reliability_ros import RosSide  # noqa: E402
+from reliability_ros import Session  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+RES = 0.1
+N = 100  # a 10 m x 10 m map
+START = (0.55, 5.05)
+GOAL = (9.55, 5.05)
+#: A colony that never stops by itself: only max_planning_time ends it.
+SLOW = {'max_iterations': 10000, 'stagnation_limit': 0, 'seed': 1}
+
+
+def open_map() -> np.ndarray:
+    return np.zeros((N, N), dtype=np.int8)
+
+
+def walled_map() -> np.ndarray:
+    """Return a map with a wall across x = 5 m, open only above y = 9 m."""
+    values = open_map()
+    values[:90, 50] = 100
+    return values
+
+
+def _wait(future, timeout_s: float):
+    deadline = time.monotonic() + timeout_s
+    while not future.done() and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert future.done(), 'no answer'
+    return future.result()
+
+
+def test_new_map_during_plan(tmp_path):
+    budget = 3.0
+    with Session(tmp_path / 'planner.log', {**SLOW, 'max_planning_time': budget}) as sess:
+        ros = sess.ros
+        open_inflated = ros.publish_and_wait_inflated(occupancy_msg(open_map(), RES))
+        params = AsyncParameterClient(ros.node, 'aaco_planner')
+        assert params.wait_for_services(10.0)
+        diagnostics_before = ros.count('diagnostics')
+        first = ros.make_plan_async(pose(*START), pose(*GOAL))
+        time.sleep(0.8)  # the first plan runs now (it takes the whole budget)
+        assert not first.done()
+        walled_inflated = ros.publish_and_wait_inflated(occupancy_msg(walled_map(), RES),
+                                                        timeout_s=budget)
+        # The map was taken while the plan was still running: reception is not blocked.
+        assert not first.done()
+        # A parameter change during the plan applies to the next plan only.
+        changed = _wait(params.set_parameters([Parameter('algorithm', Parameter.Type.STRING,
+                                                         'astar')]), budget)
+        assert changed.results[0].successful
+        assert not first.done()
+        path = ros.wait_future(first, budget + 10.0).plan
+        assert ros.wait_until(lambda: ros.count('diagnostics') > diagnostics_before, 2.0)
+        diag = ros.diagnostics[diagnostics_before]
+        assert diag['algorithm'] == 'aaco' and diag['status'] == 'timeout'
+        xy = path_xy(path)
+        # Planned on the open map: straight through where the new wall stands.
+        assert len(xy) > 0 and np.allclose(xy[:, 1], START[1], atol=1e-6)
+        assert path_is_clear_on(path, open_inflated)
+        assert not path_is_clear_on(path, walled_inflated)
+        second, diag2 = ros.make_plan(pose(*START), pose(*GOAL), timeout_s=budget + 10.0)
+        assert diag2['algorithm'] == 'astar' and diag2['status'] == 'success'
+        assert path_is_clear_on(second, walled_inflated)
+        assert path_xy(second)[:, 1].max() > 9.0  # through the gap at the top
+        assert 'Traceback' not in sess.node.log()
+
+
+def test_sigterm_during_budgeted_plan_exits_cleanly(tmp_path):
+    budget = 3.0
+    sess = Session(tmp_path / 'planner.log', {**SLOW, 'max_planning_time': budget})
+    try:
+        sess.ros.publish_and_wait_inflated(occupancy_msg(open_map(), RES))
+        sess.ros.make_plan_async(pose(*START), pose(*GOAL))
+        time.sleep(1.0)
+        sent = time.monotonic()
+        sess.node.proc.send_signal(signal.SIGTERM)
+        code = sess.node.proc.wait(timeout=budget + 10.0)
+        elapsed = time.monotonic() - sent
+    finally:
+        sess.close()
+    log = sess.node.log()
+    assert code == 0, log
+    assert 'Traceback' not in log
+    assert elapsed < budget + 5.0
+
+
+@pytest.mark.xfail(strict=True, reason='bug: SIGTERM waits for a running plan to finish (no '
+                   'cancel hook): an unbounded plan delays the exit by its whole run')
+def test_sigterm_during_unbounded_plan_exits_promptly(tmp_path):
+    sess = Session(tmp_path / 'planner.log', {**SLOW, 'max_iterations': 3000})
+    try:
+        sess.ros.publish_and_wait_inflated(occupancy_msg(open_map(), RES))
+        sess.ros.make_plan_async(pose(*START), pose(*GOAL))
+        time.sleep(1.0)
+        sess.node.proc.send_signal(signal.SIGTERM)
+        try:
+            code = sess.node.proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            code = None
+    finally:
+        sess.close()  # waits for the plan (3000 iterations, ~8 s) or kills
+    log = sess.node.log()
+    assert code == 0, log
+    assert 'Traceback' not in log and 'never retrieved' not in log
+
+
+def test_sigterm_idle_exits_cleanly(tmp_path):
+    with Session(tmp_path / 'planner.log') as sess:
+        sess.ros.publish_and_wait_inflated(occupancy_msg(open_map(), RES))
+        code = sess.node.stop(signal.SIGTERM, timeout_s=10.0)
+    assert code == 0
+    assert 'Traceback' not in sess.node.log()
+
+
+def _time_to_ready(tmp_path) -> float:
+    started = time.monotonic()
+    proc = PlannerProcess(tmp_path / 'calibrate.log', fresh_domain_id())
+    try:
+        assert proc.wait_for_log('aaco_planner ready', 20.0)
+        return time.monotonic() - started
+    finally:
+        proc.stop()
+
+
+@pytest.mark.xfail(strict=True, reason='bug: SIGTERM while the node is being constructed '
+                   '(after rclpy.init, before spin) gives an RCLError traceback and exit 1')
+def test_sigterm_during_startup_is_clean(tmp_path):
+    """SIGTERM at a sweep of moments around start-up: never a traceback, never exit 1."""
+    ready_s = _time_to_ready(tmp_path)
+    outcomes = []
+    for i, delay in enumerate(np.linspace(max(0.0, ready_s - 0.3), ready_s + 0.05, 18)):
+        proc = PlannerProcess(tmp_path / f'start{i}.log', fresh_domain_id())
+        time.sleep(delay)
+        code = proc.stop(signal.SIGTERM, timeout_s=10.0)
+        log = proc.log()
+        outcomes.append((round(float(delay), 3), code, 'Traceback' in log))
+    # -SIGTERM is the default action before rclpy has installed its handler: harmless.
+    bad = [o for o in outcomes if o[2] or o[1] not in (0, -signal.SIGTERM)]
+    assert not bad, outcomes
+
+
+def test_restart_while_clients_keep_asking(tmp_path):
+    """Two clients ask in a loop; the node is stopped and started again; both recover."""
+    domain = fresh_domain_id()
+    ros = RosSide(domain)
+    node = PlannerProcess(tmp_path / 'first.log', domain, {'seed': 2})
+    stop = threading.Event()
+    records = {0: [], 1: []}  # (time, 'ok' | 'timeout' | 'empty')
+    errors = []
+    from nav_msgs.srv import GetPlan
+
+    clients = [ros.client, ros.node.create_client(GetPlan, 'make_plan')]
+
+    def ask(index: int) -> None:
+        client = clients[index]
+        goal = (4.5, 1.5 + 2.0 * index)
+        while not stop.is_set():
+            try:
+                if not client.wait_for_service(timeout_sec=0.5):
+                    records[index].append((time.monotonic(), 'no_service'))
+                    continue
+                future = ros.make_plan_async(pose(0.5, 0.5), pose(*goal), client=client)
+                response = ros.wait_future(future, 2.0, client=client)
+                records[index].append(
+                    (time.monotonic(), 'ok' if response.plan.poses else 'empty'))
+            except TimeoutError:
+                records[index].append((time.monotonic(), 'timeout'))
+            except Exception as exc:  # noqa: B902 - any other error fails the test
+                errors.append(repr(exc))
+                return
+            time.sleep(0.05)
+
+    threads = [threading.Thread(target=ask, args=(i,), daemon=True) for i in (0, 1)]
+    try:
+        node.wait_ready()
+        ros.publish_map(occupancy_msg(np.zeros((50, 50), np.int8), RES))
+        for thread in threads:
+            thread.start()
+
+        def oks_since(t0: float) -> bool:
+            return all(any(t > t0 and what == 'ok' for t, what in records[i]) for i in (0, 1))
+
+        assert ros.wait_until(lambda: oks_since(0.0), 20.0), records
+        assert node.stop(signal.SIGTERM) == 0
+        down = time.monotonic()
+        time.sleep(1.0)  # clients keep asking a node that is gone
+        node = PlannerProcess(tmp_path / 'second.log', domain, {'seed': 2})
+        node.wait_ready()
+        ready = time.monotonic()
+        # The new node gets the latched map and both clients are served again.
+        assert ros.wait_until(lambda: oks_since(down + 1.0), 20.0), records
+        assert not errors, errors
+        # Empty answers ("no map yet") only in the moment the new node waits for the
+        # latched map; never from the first node.
+        empty = [t for i in (0, 1) for t, what in records[i] if what == 'empty']
+        assert all(down < t < ready + 3.0 for t in empty), (empty, down, ready)
+    finally:
+        stop.set()
+        for thread in threads:
+            thread.join(timeout=5.0)
+        node.stop()
+        ros.close()
+    assert 'Traceback' not in node.log()
+
+
+def test_time_budget_honoured_under_load(tmp_path):
+    """Three clients ask at once while a big map is republished twice a second."""
+    budget = 0.5
+    margin = 0.35
+    big = np.zeros((200, 200), dtype=np.int8)
+    big[50:150, 100] = 100
+    with Session(tmp_path / 'planner.log', {**SLOW, 'max_planning_time': budget}) as sess:
+        ros = sess.ros
+        inflated = ros.publish_and_wait_inflated(occupancy_msg(big, RES))
+        from nav_msgs.srv import GetPlan
+
+        clients = [ros.client] + [ros.node.create_client(GetPlan, 'make_plan') for _ in (1, 2)]
+        for client in clients:
+            assert client.wait_for_service(timeout_sec=10.0)
+        stop = threading.Event()
+
+        def republish() -> None:
+            while not stop.wait(0.5):
+                ros.publish_map(occupancy_msg(big, RES))
+
+        latencies, paths, failures = [], [], []
+
+        def ask(client) -> None:
+            for k in range(4):
+                sent = time.monotonic()
+                try:
+                    future = ros.make_plan_async(pose(0.55, 10.05), pose(19.55, 10.05 + k),
+                                                 client=client)
+                    response = ros.wait_future(future, 20.0, client=client)
+                except TimeoutError as exc:
+                    failures.append(str(exc))
+                    continue
+                latencies.append(time.monotonic() - sent)
+                paths.append(response.plan)
+
+        publisher = threading.Thread(target=republish, daemon=True)
+        askers = [threading.Thread(target=ask, args=(c,), daemon=True) for c in clients]
+        diagnostics_before = ros.count('diagnostics')
+        publisher.start()
+        for thread in askers:
+            thread.start()
+        for thread in askers:
+            thread.join(timeout=60.0)
+        stop.set()
+        publisher.join(timeout=5.0)
+        assert not failures, failures
+        assert len(paths) == 12 and all(len(p.poses) > 0 for p in paths)
+        assert all(path_is_clear_on(p, inflated) for p in paths)
+        assert ros.wait_until(lambda: ros.count('diagnostics') >= diagnostics_before + 12, 5.0)
+        diags = ros.diagnostics[diagnostics_before:]
+        times = [float(d['planning_time_s']) for d in diags]
+        assert all(d['status'] == 'timeout' for d in diags), [d['status'] for d in diags]
+        assert all('max_planning_time' in d['reason'] for d in diags)
+        assert max(times) <= budget + margin, times
+        # Plans run one at a time: an answer may wait for the two other clients' plans.
+        assert max(latencies) <= len(clients) * (budget + margin) + 1.0, latencies
+        assert 'Traceback' not in sess.node.log()
