@@ -51,15 +51,15 @@
     # how smoothing picks shortcuts: greedy (the paper: farthest visible point) or optimal
     # (shortest chain of mutually visible path points; ours) (one of: greedy, optimal)
     shortcut: 'greedy'
-    # sample spacing delta of the sampled line-of-sight test [cells] (range (0, 10])
+    # sample spacing delta of the sampled line-of-sight test [cells] (range [0.01, 10])
     los_sample_step: 0.5
     # a blocked goal moves to the nearest free cell within this distance [m] (range [0, 1000])
     goal_tolerance: 0.5
     # a blocked start (e.g. inside inflation) escapes to the nearest free cell within this
     # distance [m] (range [0, 1000])
     start_escape: 0.5
-    # planning time budget [s]; when it runs out the best path so far is returned; 0 is no
-    # budget (range [0, 3600])
+    # planning time budget [s] for the colony; when it runs out the best path so far (A*'s at
+    # least, which always completes) is returned; 0 is no budget (range [0, 3600])
     max_planning_time: 0.0
     # random seed; -1 draws a fresh one per plan (range [-1, 2147483647])
     seed: -1
