@@ -11,7 +11,8 @@ Typical use::
 
 from .config import CONFIG_FIELDS, ConfigField, PlannerConfig, PRESETS, validation_problems
 from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidConfigError,
-                     InvalidMapError, NoPathError, PlanningError, StartOccupiedError,
+                     InvalidMapError, NoPathError, PlanningCancelledError, PlanningError,
+                     StartOccupiedError,
                      StartOutsideMapError)
 from .grid import DEFAULT_MAX_MAP_CELLS, GridMap
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
@@ -19,7 +20,7 @@ from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
 __all__ = [
     'CONFIG_FIELDS', 'ConfigField', 'PlannerConfig', 'PRESETS', 'validation_problems',
     'GoalOccupiedError', 'GoalOutsideMapError', 'InvalidConfigError', 'InvalidMapError',
-    'NoPathError', 'PlanningError', 'StartOccupiedError', 'StartOutsideMapError',
+    'NoPathError', 'PlanningCancelledError', 'PlanningError', 'StartOccupiedError', 'StartOutsideMapError',
     'DEFAULT_MAX_MAP_CELLS', 'GridMap', 'PlanResult', 'STATUS_SUCCESS', 'STATUS_TIMEOUT',
 ]
 

@@ -14,11 +14,12 @@ import heapq
 from itertools import count
 import math
 import time
+from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import NoPathError
+from .errors import NoPathError, PlanningCancelledError
 
 __all__ = ['astar', 'path_length', 'NEIGHBOUR_OFFSETS', 'STEP_COSTS']
 
@@ -40,7 +41,8 @@ def path_length(cells: NDArray[np.integer]) -> float:
 
 
 def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int], *,
-          deadline: float | None = None) -> tuple[NDArray[np.intp], float]:
+          deadline: float | None = None,
+          should_stop: Callable[[], bool] | None = None) -> tuple[NDArray[np.intp], float]:
     """
     Find a shortest 8-connected path without corner cutting.
 
@@ -53,6 +55,9 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     deadline : float, optional
         A ``time.perf_counter()`` value; past it the search gives up with
         :class:`NoPathError` (checked every few thousand expansions).
+    should_stop : callable, optional
+        Polled every few thousand expansions; when it returns True the search
+        stops with :class:`PlanningCancelledError`.
 
     Returns
     -------
@@ -117,8 +122,11 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
             break
         closed.add(cur)
         expansions += 1
-        if deadline is not None and not expansions & 4095 and time.perf_counter() > deadline:
-            raise NoPathError(f'A* ran out of time after {expansions} expansions')
+        if not expansions & 4095:
+            if deadline is not None and time.perf_counter() > deadline:
+                raise NoPathError(f'A* ran out of time after {expansions} expansions')
+            if should_stop is not None and should_stop():
+                raise PlanningCancelledError(f'A* cancelled after {expansions} expansions')
         g_cur = g_cost[cur]
         for off, cost, side_a, side_b in moves:
             nxt = cur + off

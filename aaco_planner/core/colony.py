@@ -26,12 +26,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 import time
+from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .astar import NEIGHBOUR_OFFSETS, STEP_COSTS
 from .config import PlannerConfig
+from .errors import PlanningCancelledError
 
 __all__ = ['ColonyGraph', 'ColonyOutcome', 'build_graph', 'heuristic_eta', 'heuristic_log_eta',
            'run_colony',
@@ -181,7 +183,8 @@ class ColonyOutcome:
 def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int],
                config: PlannerConfig, rng: np.random.Generator, *,
                astar_cells: NDArray[np.intp] | None = None,
-               deadline: float | None = None, max_candidates: int = 8) -> ColonyOutcome:
+               deadline: float | None = None, max_candidates: int = 8,
+               should_stop: Callable[[], bool] | None = None) -> ColonyOutcome:
     """
     Run the colony from ``start`` to ``goal`` (``(row, col)`` nodes of ``graph``).
 
@@ -203,6 +206,9 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
         path so far.
     max_candidates : int
         How many distinct iteration-best paths to keep for smoothing.
+    should_stop : callable, optional
+        Polled every iteration and every 256 steps; True stops the run with
+        :class:`PlanningCancelledError`.
 
     """
     s_node, g_node = graph.node(start), graph.node(goal)
@@ -318,10 +324,13 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
             if steps >= max_steps:
                 dead_total += len(act)
                 break
-            if deadline is not None and not steps & 255 and time.perf_counter() > deadline:
-                timed_out = True
-                dead_total += len(act)
-                break
+            if not steps & 255:
+                if should_stop is not None and should_stop():
+                    raise PlanningCancelledError(f'colony cancelled in iteration {iteration}')
+                if deadline is not None and time.perf_counter() > deadline:
+                    timed_out = True
+                    dead_total += len(act)
+                    break
         if rec_ant:
             rec_ant_a = np.concatenate(rec_ant)
             rec_from_a = np.concatenate(rec_from)
@@ -370,6 +379,8 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
         if deadline is not None and time.perf_counter() > deadline:
             timed_out = True
             break
+        if should_stop is not None and should_stop():
+            raise PlanningCancelledError(f'colony cancelled after iteration {iteration}')
     if timed_out:
         stop_reason = f'max_planning_time_s = {config.max_planning_time_s} ran out'
     kept = sorted(candidates.values(), key=lambda item: (item[0], item[1]))[:max_candidates]

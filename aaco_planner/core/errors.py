@@ -17,6 +17,7 @@ __all__ = [
     'StartOccupiedError',
     'GoalOccupiedError',
     'NoPathError',
+    'PlanningCancelledError',
 ]
 
 
@@ -66,3 +67,9 @@ class NoPathError(PlanningError):
     """No collision-free path connects start and goal."""
 
     code = 'no_path'
+
+
+class PlanningCancelledError(PlanningError):
+    """The caller's ``should_stop`` asked the plan to stop (e.g. the node is shutting down)."""
+
+    code = 'cancelled'

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -131,7 +131,8 @@ def _coarse_endpoint(fine_blocked: NDArray[np.bool_], coarse: NDArray[np.bool_],
 
 
 def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
-         config: PlannerConfig | None = None) -> PlanResult:
+         config: PlannerConfig | None = None, *,
+         should_stop: Callable[[], bool] | None = None) -> PlanResult:
     """
     Plan a collision-free path on an inflated grid.
 
@@ -143,6 +144,9 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         ``(row, col)`` cells.
     config : PlannerConfig, optional
         Defaults to ``PlannerConfig()`` (A*-ACO with the paper's parameters).
+    should_stop : callable, optional
+        Polled during A* and the colony; when it returns True the plan stops
+        with :class:`PlanningCancelledError` (a node shutting down uses it).
 
     Returns
     -------
@@ -160,6 +164,8 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         The goal is blocked and no free cell lies within ``goal_tolerance_m``.
     NoPathError
         No path connects them (or no ant of traditional ACO reached the goal).
+    PlanningCancelledError
+        ``should_stop`` returned True.
 
     Notes
     -----
@@ -222,12 +228,13 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
     if config.algorithm in ('aaco', 'astar'):
         t0 = time.perf_counter()
         try:
-            astar_cells, astar_len = astar(plan_blocked, p_start, p_goal)
+            astar_cells, astar_len = astar(plan_blocked, p_start, p_goal,
+                                           should_stop=should_stop)
         except NoPathError:
             if factor > 1:
                 # The coarse grid may close a gap the full grid leaves open.
                 return plan(grid, requested_start, requested_goal,
-                            _full_resolution(config, t_begin))
+                            _full_resolution(config, t_begin), should_stop=should_stop)
             raise NoPathError(
                 f'no path from cell {start} to cell {goal}: they are not connected on the '
                 f'inflated map') from None
@@ -245,7 +252,8 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
             node_mask = inflate_mask(node_mask, float(config.corridor_radius_cells))
         graph = build_graph(plan_blocked, node_mask)
         outcome = run_colony(graph, p_start, p_goal, config, rng, astar_cells=astar_cells,
-                             deadline=deadline, max_candidates=_COLONY_CANDIDATES)
+                             deadline=deadline, max_candidates=_COLONY_CANDIDATES,
+                             should_stop=should_stop)
         t_colony = time.perf_counter() - t0
 
     candidates = []
@@ -282,7 +290,7 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         # the full-resolution plan is the one to trust.
         if factor > 1:
             return plan(grid, requested_start, requested_goal,
-                        _full_resolution(config, t_begin))
+                        _full_resolution(config, t_begin), should_stop=should_stop)
         raise NoPathError(f'internal check failed: the path from {start} to {goal} touches a '
                           f'blocked cell; refusing to return it')
 
