@@ -63,9 +63,9 @@ def _load(name: str):
         grid = load_movingai_map(suite_real.MAPS_DIR / 'movingai' / f'{source}.map')
         scen = load_movingai_scenarios(suite_real.MAPS_DIR / 'movingai' /
                                        f'{source}-even-1.scen')
-        s = scen[-1]
+        s = max(scen, key=lambda x: x.optimal_length)
         return (grid, (s.start_y, s.start_x), (s.goal_y, s.goal_x),
-                'last scenario of even-1 (longest bucket)')
+                'longest scenario of even-1')
     if kind == 'ros_extra':
         path = source
         grid = inflate(load_map_server_yaml(suite_real.MAPS_DIR / path).to_grid(),

@@ -132,7 +132,7 @@ def family_markdown(data: dict[str, Any], table_no: int) -> list[str]:
             problems.append(f'{label}: failures {"; ".join(s["errors"])}')
     lines += ['', 'Every returned path was checked segment by segment with the strict exact '
               'test on the map: ' + ('; '.join(problems) if problems else
-                                     'all clear, endpoints right.') + ' "Colony path '
+                                     'all clear, endpoints right.') + '. "Colony path '
               'returned": share of runs whose returned path came from the ants rather than '
               'from A* (`PlanResult.source`).', '']
     lines += ablation_markdown(data)

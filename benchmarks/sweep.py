@@ -9,7 +9,9 @@ seed.  Then the combination of the per-parameter choices, again paired.
 Choice rule per parameter: a value is *worse* than the defaults when its mean
 paired length difference exceeds two standard errors, *better* when it is
 below minus two standard errors.  If some value is better, the best mean wins;
-otherwise, among the values not worse, the fastest (median plan time) wins.
+otherwise the fastest value that is not worse wins if its median paired time
+ratio to the defaults is below 0.9 (a repeat of the defaults themselves
+varies by a few per cent); otherwise the default stays.
 """
 
 from __future__ import annotations
@@ -76,12 +78,17 @@ def _finish(acc: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
                                   if math.isfinite(a) and math.isfinite(b))['median']}
 
 
-def _choose(results: list[tuple[float, dict[str, Any]]]) -> float:
+#: A value must be this much faster (median paired time ratio) to replace the default.
+FASTER = 0.9
+
+
+def _choose(results: list[tuple[float, dict[str, Any]]], default: float) -> float:
     better = [(r['diff']['mean'], v) for v, r in results if r['diff']['better']]
     if better:
         return min(better)[1]
     ok = [(r['time_ratio'], v) for v, r in results if not r['diff']['worse']]
-    return min(ok)[1]
+    fastest = min(ok)
+    return fastest[1] if fastest[0] < FASTER else default
 
 
 def run_sweep(quick: bool) -> dict[str, Any]:
@@ -106,7 +113,7 @@ def run_sweep(quick: bool) -> dict[str, Any]:
     per_param: dict[str, list] = {}
     for (name, value), acc in zip(keys, accs[1:]):
         per_param.setdefault(name, []).append((value, _finish(acc, base)))
-    chosen = {name: _choose(res) for name, res in per_param.items()}
+    chosen = {name: _choose(res, getattr(defaults, name)) for name, res in per_param.items()}
     base2, comb = _evaluate_all(cases, [{}, chosen], seeds)
     return {'per_param': per_param, 'chosen': chosen, 'current': _finish(base2, base2),
             'combined': _finish(comb, base2), 'defaults': defaults, 'cases': len(cases),
@@ -134,7 +141,9 @@ def sweep_markdown(data: dict[str, Any]) -> list[str]:
         '"Δ vs defaults" is the mean paired difference of that ratio (same map, same seed) ± '
         'its standard error; worse/better when beyond two standard errors. "time / defaults" '
         'is the median paired ratio of plan times. Rule: a better value wins (best mean); '
-        'otherwise the fastest value that is not worse. Note eta^beta = '
+        f'otherwise the fastest value that is not worse, if its time ratio is below {FASTER} '
+        '(the defaults repeated vary by a few per cent); otherwise the default stays. '
+        'Note eta^beta = '
         '(...)^(-gamma·beta): gamma rescales beta, and only w_start / w_goal and epsilon / '
         'w_goal matter up to that.',
         '',
