@@ -67,6 +67,7 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import MultiThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
@@ -192,6 +193,9 @@ class AacoPlannerNode(Node):
         self._map_state: _MapState | None = None
         self._start_pose: PoseStamped | None = None
         self._rebuild_timer = None
+        # Set when the context shuts down: a running plan polls it and stops.
+        self._stopping = threading.Event()
+        self.context.on_shutdown(self._stopping.set)
         self._declaring = True
         # The validator goes in before the declarations, so bad start-up values are refused.
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -441,7 +445,8 @@ class AacoPlannerNode(Node):
             points = np.array([start_xy, goal_xy])
             code, reason = 'success', 'start and goal lie in the same free cell'
         else:
-            result = plan(grid, start_cell, goal_cell, config)
+            result = plan(grid, start_cell, goal_cell, config,
+                          should_stop=self._stopping.is_set)
             points = np.asarray(result.waypoints_world, dtype=np.float64).reshape(-1, 2)
             if tuple(int(v) for v in result.start_cell) == start_cell:
                 points = np.vstack([start_xy, points])
@@ -461,7 +466,13 @@ class AacoPlannerNode(Node):
                 self.get_logger().warning(f'cannot publish the pheromone: {exc}')
         return PlanOutcome(path, code, reason, result, time.perf_counter() - started, length)
 
+    def request_stop(self) -> None:
+        """Make a running plan stop soon (it ends with a 'cancelled' failure)."""
+        self._stopping.set()
+
     def _report(self, outcome: PlanOutcome, settings: PlannerSettings, source: str) -> None:
+        if self._stopping.is_set():
+            return  # shutting down: the publishers may already be gone
         result = outcome.result
         iterations = result.iterations if result is not None else 0
         dead_ants = result.dead_ants if result is not None else 0
@@ -539,17 +550,25 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = AacoPlannerNode()
+        if not rclpy.ok():
+            return 0  # SIGINT/SIGTERM arrived while the node was starting
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        if rclpy.ok():
+            raise
+        # The context was shut down under us (a signal during start-up): a clean stop.
     except (ParameterError, InvalidParameterValueException,
             InvalidParameterTypeException) as exc:
         rclpy.logging.get_logger('aaco_planner').error(
             f'refusing to start, invalid parameter: {_startup_message(exc)}')
         code = 1
     finally:
+        if node is not None:
+            node.request_stop()  # a running plan stops instead of delaying the exit
         if executor is not None:
             executor.shutdown()
         if node is not None:
