@@ -14,6 +14,7 @@ Plan a Moving AI scenario (cells are ``x`` = column, ``y`` = row as in ``.scen``
 
 Exit status: 0 with a path, 2 for bad input (arguments, map, configuration,
 start/goal outside the map or occupied), 3 when no path exists.
+
 """
 
 from __future__ import annotations

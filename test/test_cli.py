@@ -57,7 +57,7 @@ def gap_map(tmp_path):
 
 @pytest.fixture
 def small_yaml(tmp_path):
-    """A 10 x 8 map_server map at 0.5 m/cell, origin (-1, -2), black top-right block."""
+    """Write a 10 x 8 map_server map at 0.5 m/cell, origin (-1, -2), black top-right block."""
     pixels = np.full((8, 10), 254, dtype=np.uint8)
     pixels[0:3, 7:10] = 0  # image top rows = OccupancyGrid rows 5..7
     (tmp_path / 'small.pgm').write_bytes(b'P5\n10 8\n255\n' + pixels.tobytes())

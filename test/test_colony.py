@@ -32,7 +32,7 @@ def _connected_map(seed: int, size: int = 14, density: float = 0.2):
 
 
 def _trap() -> np.ndarray:
-    """A U-shaped obstacle opening towards the start, goal behind it."""
+    """Return a U-shaped obstacle opening towards the start, goal behind it."""
     blocked = np.zeros((15, 15), dtype=bool)
     blocked[3:12, 9] = True
     blocked[3, 5:10] = True

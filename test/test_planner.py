@@ -222,7 +222,7 @@ def test_no_path():
 
 
 def _blob(res: float = 0.1) -> GridMap:
-    """A 5 x 5 blocked square in the middle of a free 11 x 11 map."""
+    """Return a 5 x 5 blocked square in the middle of a free 11 x 11 map."""
     blocked = np.zeros((11, 11), dtype=bool)
     blocked[3:8, 3:8] = True
     return GridMap(blocked, res)

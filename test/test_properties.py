@@ -163,7 +163,7 @@ def _brute_nearest_free_exists(grid, cell, tolerance_m):
 
 
 def check_error(grid, start, goal, config, err):
-    """The error must be one the case justifies."""
+    """Check that the error is one the case justifies."""
     assert 'internal check' not in str(err), f'safety net fired: {err}'
     if isinstance(err, StartOutsideMapError):
         assert not _contains(grid, start)

@@ -227,7 +227,7 @@ def test_runtime_atomic_set_with_one_bad_value_changes_nothing(session):
 
 
 def test_runtime_atomic_cross_field_set_is_judged_as_a_whole(session):
-    """tau_base 20 alone breaks tau_astar >= tau_base; with tau_astar 30 in the same set it is fine."""
+    """tau_base 20 alone breaks tau_astar >= tau_base; with tau_astar 30 in one set it is fine."""
     response = _wait(session.params.set_parameters_atomically(
         [Parameter('tau_base', T.DOUBLE, 20.0), Parameter('tau_astar', T.DOUBLE, 30.0)]))
     try:

@@ -159,7 +159,7 @@ def test_occupied_goal_within_tolerance_is_moved(session):
 
 
 def test_start_equals_goal(session):
-    """start = goal in a free cell: a one-pose plan at the goal (as Nav2's planners answer)."""
+    """Plan from a free cell to itself: one pose at the goal (as Nav2's planners answer)."""
     path, diag = session.ros.make_plan(pose(*FREE_B), pose(*FREE_B, yaw=1.0))
     assert diag['status'] == 'success'
     assert 'same free cell' in diag['reason']

@@ -15,7 +15,7 @@ from aaco_planner.core.smoothing import MATRIX_MAX_POINTS, path_is_clear, smooth
 
 
 def random_walk(blocked: np.ndarray, rng, steps: int) -> np.ndarray:
-    """A random 8-connected walk over free cells without corner cutting (revisits allowed)."""
+    """Return a random 8-connected walk over free cells without corner cutting (revisits ok)."""
     height, width = blocked.shape
     free = np.argwhere(~blocked)
     r, c = (int(v) for v in free[rng.integers(len(free))])
@@ -38,7 +38,7 @@ def random_walk(blocked: np.ndarray, rng, steps: int) -> np.ndarray:
 
 
 def reference_greedy(blocked, path, clear=segment_is_clear):
-    """The paper's rule, one pair at a time: from P_i the farthest later P_j in sight."""
+    """Apply the paper's rule one pair at a time: from P_i the farthest later P_j in sight."""
     path = [tuple(p) for p in path.tolist()]
     dedup = [path[0]] + [p for prev, p in zip(path, path[1:]) if p != prev]
     n = len(dedup)

@@ -20,7 +20,8 @@ from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
 __all__ = [
     'CONFIG_FIELDS', 'ConfigField', 'PlannerConfig', 'PRESETS', 'validation_problems',
     'GoalOccupiedError', 'GoalOutsideMapError', 'InvalidConfigError', 'InvalidMapError',
-    'NoPathError', 'PlanningCancelledError', 'PlanningError', 'StartOccupiedError', 'StartOutsideMapError',
+    'NoPathError', 'PlanningCancelledError', 'PlanningError', 'StartOccupiedError',
+    'StartOutsideMapError',
     'DEFAULT_MAX_MAP_CELLS', 'GridMap', 'PlanResult', 'STATUS_SUCCESS', 'STATUS_TIMEOUT',
 ]
 

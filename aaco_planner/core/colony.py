@@ -19,6 +19,7 @@ plus ``e Q / L_best`` on the edges of the best path so far (elite).
 An ant with no allowed move, or still walking after ``H * W`` steps, is dead
 and deposits nothing.  Pheromone is kept above ``TAU_FLOOR`` so that long
 runs with strong evaporation cannot underflow to zero (ours).
+
 """
 
 from __future__ import annotations

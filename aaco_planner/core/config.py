@@ -182,7 +182,7 @@ class PlannerConfig:
     @classmethod
     def preset(cls, name: str, **overrides: Any) -> PlannerConfig:
         """
-        Return a preset (``'aaco'`` or ``'traditional'``) with ``overrides`` applied.
+        Return the named preset, ``'aaco'`` or ``'traditional'``, with ``overrides`` applied.
 
         Both presets use the paper's alpha 1, beta 7, rho 0.9, Q 1, 50 ants and
         100 iterations.

@@ -178,12 +178,12 @@ class GridMap:
 
     @property
     def height(self) -> int:
-        """Number of rows (y) [cells]."""
+        """Return the number of rows (y) [cells]."""
         return int(self.blocked.shape[0])
 
     @property
     def width(self) -> int:
-        """Number of columns (x) [cells]."""
+        """Return the number of columns (x) [cells]."""
         return int(self.blocked.shape[1])
 
     @property

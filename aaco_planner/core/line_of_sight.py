@@ -18,7 +18,8 @@ from numpy.typing import ArrayLike, NDArray
 #: Smallest sample spacing of the sampled test [cells]; finer ones only cost memory.
 MIN_SAMPLE_STEP = 0.01
 
-__all__ = ['MIN_SAMPLE_STEP', 'segment_is_clear', 'segments_clear', 'segments_clear_sampled', 'touched_cells']
+__all__ = ['MIN_SAMPLE_STEP', 'segment_is_clear', 'segments_clear', 'segments_clear_sampled',
+           'touched_cells']
 
 
 def _as_pairs(points: ArrayLike) -> NDArray[np.int64]:

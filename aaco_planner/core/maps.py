@@ -105,12 +105,12 @@ class MapServerMap:
 
     @property
     def height(self) -> int:
-        """Number of rows (y) [cells]."""
+        """Return the number of rows (y) [cells]."""
         return int(self.data.shape[0])
 
     @property
     def width(self) -> int:
-        """Number of columns (x) [cells]."""
+        """Return the number of columns (x) [cells]."""
         return int(self.data.shape[1])
 
     def to_grid(self, occupied_threshold: int = 65, allow_unknown: bool = False) -> GridMap:
