@@ -200,9 +200,10 @@ def test_markdown_table_lists_every_parameter_once():
 
 
 def test_readme_parameter_table_matches_the_code():
-    readme = REPO / 'README.md'
-    if not readme.exists():
-        pytest.skip('README.md is not written yet')
-    assert P.markdown_table() in readme.read_text(), (
+    text = (REPO / 'README.md').read_text()
+    start, end = '<!-- parameters:start -->\n', '<!-- parameters:end -->'
+    assert start in text and end in text, 'README.md lost its parameter table markers'
+    section = text[text.index(start) + len(start):text.index(end)]
+    assert section == P.markdown_table(), (
         'the README parameter table differs from the code; paste the output of '
-        'python -m aaco_planner.ros.parameters')
+        'python -m aaco_planner.ros.parameters between the markers')
