@@ -209,12 +209,11 @@ def run_ros(cases: list[dict[str, Any]], seeds: int) -> list[dict[str, Any]]:
             any_angle = math.nan
             if corners <= ANY_ANGLE_MAX_CORNERS:
                 any_angle = optimal.any_angle_optimum(grid.blocked, start, goal, octile)
-            rows = {}
-            for label, overrides in ROS_ROWS:
-                cfg_seeds = range(seeds) if 'ACO' in label else range(1)
-                rows[label] = [timed_plan(grid, start, goal,
-                                          PlannerConfig.preset('aaco', **overrides, seed=k))
-                               for k in cfg_seeds]
+            rows = {label: [] for label, _ in ROS_ROWS}
+            for k in range(seeds):      # A* rows are deterministic: repeated for timing
+                for label, overrides in ROS_ROWS:
+                    rows[label].append(timed_plan(
+                        grid, start, goal, PlannerConfig.preset('aaco', **overrides, seed=k)))
             out.append({'case': case, 'tag': tag, 'start': start, 'goal': goal,
                         'octile': octile, 'any_angle': any_angle, 'rows': rows,
                         'corners': corners})
@@ -231,7 +230,8 @@ def ros_markdown(data: list[dict[str, Any]], cases: list[dict[str, Any]],
         'Start/goal rule: the largest 4-connected free component after inflation, its '
         'bounding box, the component cells nearest to 10 %/90 % of the box (pair A: '
         '(10 %, 10 %) → (90 %, 90 %) in (row, col); pair B: (90 %, 10 %) → (10 %, 90 %)). '
-        f'A*-ACO rows: {seeds} seeds. Traditional ACO is not run here (its ants wander up to '
+        f'Every row runs {seeds} times (A*-ACO rows with seeds 0..{seeds - 1}), interleaved; '
+        'times are medians. Traditional ACO is not run here (its ants wander up to '
         'H·W steps on maps of 10⁶ cells). The any-angle limit is computed only where the '
         f'inflated map has ≤ {ANY_ANGLE_MAX_CORNERS} convex corners.', '']
     lines += md_table(
