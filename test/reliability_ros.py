@@ -14,6 +14,7 @@ subscriptions to ``inflated_map``, ``/diagnostics`` and ``/rosout``.
 from __future__ import annotations
 
 import array
+import fcntl
 import math
 import os
 from pathlib import Path
@@ -21,6 +22,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -46,14 +48,53 @@ REPO = Path(__file__).resolve().parents[1]
 DIAGNOSTIC_NAME = 'aaco_planner: plan'
 
 _domain_lock = threading.Lock()
-_domain_counter = [0]
+_owned_domains: list[int] = []
+_domain_files: list = []
+_domain_turn = [0]
+#: Domains one test process holds; its sessions take turns on them.
+DOMAINS_PER_PROCESS = 6
+_DOMAIN_RANGE = range(1, 201)  # Fast DDS port mapping allows domain ids up to 232
+_DOMAIN_DIR = Path(tempfile.gettempdir()) / 'aaco_planner_test_domains'
+
+
+def _reserve_domain() -> int | None:
+    """Lock a domain id no other test process holds (flock on a file per id), or None."""
+    _DOMAIN_DIR.mkdir(exist_ok=True)
+    start = (os.getpid() * 37) % len(_DOMAIN_RANGE)
+    for k in range(len(_DOMAIN_RANGE)):
+        domain = _DOMAIN_RANGE[(start + k) % len(_DOMAIN_RANGE)]
+        if domain in _owned_domains:
+            continue
+        handle = open(_DOMAIN_DIR / f'{domain}.lock', 'a')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        _domain_files.append(handle)  # held until this process exits
+        return domain
+    return None
 
 
 def fresh_domain_id() -> int:
-    """Return a ROS_DOMAIN_ID in 1..101 unlikely to be used by another test run."""
+    """
+    Return a ROS_DOMAIN_ID that no other test process on this machine uses.
+
+    Each test process locks up to :data:`DOMAINS_PER_PROCESS` ids (a file lock
+    per id, released when the process ends, so concurrent test runs of several
+    people never share a domain) and hands them out in turn, so consecutive
+    sessions of one process get different domains too.
+    """
     with _domain_lock:
-        _domain_counter[0] += 1
-        return 1 + (os.getpid() * 7 + _domain_counter[0] * 13) % 101
+        if len(_owned_domains) < DOMAINS_PER_PROCESS:
+            domain = _reserve_domain()
+            if domain is not None:
+                _owned_domains.append(domain)
+                return domain
+        if not _owned_domains:
+            raise RuntimeError('no free ROS_DOMAIN_ID for the test')
+        _domain_turn[0] += 1
+        return _owned_domains[_domain_turn[0] % len(_owned_domains)]
 
 
 def ros_env(domain_id: int) -> dict[str, str]:

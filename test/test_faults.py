@@ -4,8 +4,8 @@ Faults (issue 6, item 5): a map arriving mid-plan, SIGTERM, restarts, the time b
 * A new map arriving while a plan runs is received at once (``inflated_map``
   comes before the plan's answer); the running plan finishes on its snapshot
   (map and parameters) and the next plan uses the new map.
-* SIGTERM during a plan, or while the node starts, ends it with exit 0 and no
-  traceback.
+* SIGTERM during a plan (with or without a time budget), or while the node
+  starts, ends it promptly with exit 0 and no traceback.
 * The node restarted while clients keep asking: they recover.
 * ``max_planning_time`` is honoured under load (concurrent requests while
   the map is republished): status ``timeout`` with its reason, each answer
@@ -120,24 +120,38 @@ def test_sigterm_during_budgeted_plan_exits_cleanly(tmp_path):
     assert elapsed < budget + 5.0
 
 
-@pytest.mark.xfail(strict=True, reason='bug: SIGTERM waits for a running plan to finish (no '
-                   'cancel hook): an unbounded plan delays the exit by its whole run')
-def test_sigterm_during_unbounded_plan_exits_promptly(tmp_path):
+def _sigterm_during_unbounded_plan(tmp_path) -> tuple[int | None, float, str]:
     sess = Session(tmp_path / 'planner.log', {**SLOW, 'max_iterations': 3000})
     try:
         sess.ros.publish_and_wait_inflated(occupancy_msg(open_map(), RES))
         sess.ros.make_plan_async(pose(*START), pose(*GOAL))
         time.sleep(1.0)
+        sent = time.monotonic()
         sess.node.proc.send_signal(signal.SIGTERM)
         try:
             code = sess.node.proc.wait(timeout=5.0)
         except subprocess.TimeoutExpired:
             code = None
+        elapsed = time.monotonic() - sent
     finally:
         sess.close()  # waits for the plan (3000 iterations, ~8 s) or kills
-    log = sess.node.log()
+    return code, elapsed, sess.node.log()
+
+
+def test_sigterm_during_unbounded_plan_exits_promptly(tmp_path):
+    """A plan without a time budget is stopped by SIGTERM: exit 0 within seconds."""
+    code, elapsed, log = _sigterm_during_unbounded_plan(tmp_path)
     assert code == 0, log
-    assert 'Traceback' not in log and 'never retrieved' not in log
+    assert elapsed < 5.0
+    assert 'Traceback' not in log
+
+
+@pytest.mark.xfail(strict=True, reason='bug: a plan stopped by SIGTERM leaves "The following '
+                   'exception was never retrieved: cannot use Destroyable ..." on stderr')
+def test_sigterm_during_plan_leaves_no_error_output(tmp_path):
+    code, _, log = _sigterm_during_unbounded_plan(tmp_path)
+    assert code == 0
+    assert 'never retrieved' not in log and 'Destroyable' not in log, log
 
 
 def test_sigterm_idle_exits_cleanly(tmp_path):
@@ -158,8 +172,6 @@ def _time_to_ready(tmp_path) -> float:
         proc.stop()
 
 
-@pytest.mark.xfail(strict=True, reason='bug: SIGTERM while the node is being constructed '
-                   '(after rclpy.init, before spin) gives an RCLError traceback and exit 1')
 def test_sigterm_during_startup_is_clean(tmp_path):
     """SIGTERM at a sweep of moments around start-up: never a traceback, never exit 1."""
     ready_s = _time_to_ready(tmp_path)

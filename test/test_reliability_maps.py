@@ -18,6 +18,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
+from reliability_ros import blocked_of  # noqa: E402
 from reliability_ros import occupancy_msg  # noqa: E402
 from reliability_ros import path_is_clear_on  # noqa: E402
 from reliability_ros import path_xy  # noqa: E402
@@ -153,7 +154,6 @@ def test_unknown_cells_are_not_bad_values(session):
     values = np.zeros((SIZE, SIZE), dtype=np.int8)
     values[10:20, 10:20] = -1
     inflated = session.ros.publish_and_wait_inflated(occupancy_msg(values, RES))
-    from reliability_ros import blocked_of
     assert blocked_of(inflated)[15, 15]  # allow_unknown is false: unknown is blocked
     session.good_inflated = inflated
     _straight_plan_on_old_map(session)
