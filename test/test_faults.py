@@ -121,6 +121,7 @@ def test_sigterm_during_budgeted_plan_exits_cleanly(tmp_path):
 
 
 def _sigterm_during_unbounded_plan(tmp_path) -> tuple[int | None, float, str]:
+    tmp_path.mkdir(parents=True, exist_ok=True)
     sess = Session(tmp_path / 'planner.log', {**SLOW, 'max_iterations': 3000})
     try:
         sess.ros.publish_and_wait_inflated(occupancy_msg(open_map(), RES))
@@ -149,9 +150,11 @@ def test_sigterm_during_unbounded_plan_exits_promptly(tmp_path):
 @pytest.mark.xfail(strict=True, reason='bug: a plan stopped by SIGTERM leaves "The following '
                    'exception was never retrieved: cannot use Destroyable ..." on stderr')
 def test_sigterm_during_plan_leaves_no_error_output(tmp_path):
-    code, _, log = _sigterm_during_unbounded_plan(tmp_path)
-    assert code == 0
-    assert 'never retrieved' not in log and 'Destroyable' not in log, log
+    # The line does not come every time (a race with the shutdown): three tries.
+    for attempt in range(3):
+        code, _, log = _sigterm_during_unbounded_plan(tmp_path / str(attempt))
+        assert code == 0
+        assert 'never retrieved' not in log and 'Destroyable' not in log, log
 
 
 def test_sigterm_idle_exits_cleanly(tmp_path):
