@@ -51,8 +51,10 @@ _domain_lock = threading.Lock()
 _owned_domains: list[int] = []
 _domain_files: list = []
 _domain_turn = [0]
+#: Domains held by a live Session: never handed out again until it closes.
+_leased_domains: set[int] = set()
 #: Domains one test process holds; its sessions take turns on them.
-DOMAINS_PER_PROCESS = 6
+DOMAINS_PER_PROCESS = 12
 _DOMAIN_RANGE = range(1, 201)  # Fast DDS port mapping allows domain ids up to 232
 _DOMAIN_DIR = Path(tempfile.gettempdir()) / 'aaco_planner_test_domains'
 
@@ -76,25 +78,38 @@ def _reserve_domain() -> int | None:
     return None
 
 
-def fresh_domain_id() -> int:
+def fresh_domain_id(*, lease: bool = False) -> int:
     """
     Return a ROS_DOMAIN_ID that no other test process on this machine uses.
 
     Each test process locks up to :data:`DOMAINS_PER_PROCESS` ids (a file lock
     per id, released when the process ends, so concurrent test runs of several
     people never share a domain) and hands them out in turn, so consecutive
-    sessions of one process get different domains too.
+    sessions of one process get different domains too.  With ``lease`` the id stays out of circulation until
+    :func:`release_domain_id` (a long-lived Session must not share its domain
+    with a node started while it runs).
     """
     with _domain_lock:
+        domain = None
         if len(_owned_domains) < DOMAINS_PER_PROCESS:
             domain = _reserve_domain()
             if domain is not None:
                 _owned_domains.append(domain)
-                return domain
-        if not _owned_domains:
-            raise RuntimeError('no free ROS_DOMAIN_ID for the test')
-        _domain_turn[0] += 1
-        return _owned_domains[_domain_turn[0] % len(_owned_domains)]
+        if domain is None:
+            free = [d for d in _owned_domains if d not in _leased_domains]
+            if not free:
+                raise RuntimeError('no free ROS_DOMAIN_ID for the test')
+            _domain_turn[0] += 1
+            domain = free[_domain_turn[0] % len(free)]
+        if lease:
+            _leased_domains.add(domain)
+        return domain
+
+
+def release_domain_id(domain: int) -> None:
+    """Return a leased domain id to circulation."""
+    with _domain_lock:
+        _leased_domains.discard(domain)
 
 
 def ros_env(domain_id: int) -> dict[str, str]:
@@ -462,7 +477,7 @@ class Session:
 
     def __init__(self, log_path: Path, parameters: dict | None = None,
                  extra_args: list[str] | None = None) -> None:
-        self.domain_id = fresh_domain_id()
+        self.domain_id = fresh_domain_id(lease=True)
         self.node = PlannerProcess(log_path, self.domain_id, parameters, extra_args)
         self.ros = RosSide(self.domain_id)
         try:
@@ -481,6 +496,7 @@ class Session:
         """Stop the node (SIGTERM) and the ROS side; return the node's exit code."""
         code = self.node.stop()
         self.ros.close()
+        release_domain_id(self.domain_id)
         return code
 
     def __enter__(self) -> Session:

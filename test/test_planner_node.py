@@ -118,10 +118,9 @@ def test_make_plan_path_ends_match_and_every_segment_is_clear(session):
         assert key in diag
 
 
-def test_start_equal_to_goal_gives_one_pose(session):
+def test_start_equal_to_goal_is_refused_with_its_reason(session):
     path, diag = session.ros.make_plan(pose(*FREE_B), pose(*FREE_B, yaw=1.0))
-    assert len(path.poses) == 1 and diag['status'] == 'success'
-    np.testing.assert_allclose(path_xy(path)[0], FREE_B)
+    assert len(path.poses) == 0 and diag['status'] == 'start_equals_goal'
 
 
 def test_goal_pose_yields_a_plan_from_the_latest_start_pose(session):

@@ -159,13 +159,17 @@ def test_occupied_goal_within_tolerance_is_moved(session):
 
 
 def test_start_equals_goal(session):
-    """Plan from a free cell to itself: one pose at the goal (as Nav2's planners answer)."""
+    """Start = goal is refused with its own reason (issue 6); nearby points still plan."""
     path, diag = session.ros.make_plan(pose(*FREE_B), pose(*FREE_B, yaw=1.0))
-    assert diag['status'] == 'success'
+    assert len(path.poses) == 0
+    assert diag['status'] == 'start_equals_goal'
+    assert 'same point' in diag['reason'] and 'nothing to plan' in diag['reason']
+    # Two different points in one free cell: a straight two-pose path between them.
+    near = (FREE_B[0] + 0.01, FREE_B[1])
+    path, diag = session.ros.make_plan(pose(*FREE_B), pose(*near))
+    assert diag['status'] == 'success', diag
     assert 'same free cell' in diag['reason']
-    xy = path_xy(path)
-    assert xy.shape == (1, 2) and np.allclose(xy[0], FREE_B)
-    assert math.isclose(path.poses[0].pose.orientation.z, math.sin(0.5))
+    assert np.allclose(path_xy(path)[[0, -1]], [FREE_B, near])
 
 
 def test_bad_goal_on_goal_topic_and_bad_initial_pose(session):

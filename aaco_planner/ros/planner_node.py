@@ -33,8 +33,10 @@ in the planned start and goal cells; that first and last piece stays inside
 one free cell, so every published segment is clear on the inflated grid.
 When the core moved the start (``start_escape``) or the goal
 (``goal_tolerance``) to a free cell, the Path starts or ends at that cell's
-centre instead.  Start and goal in the same free cell give a Path straight
-between them (one pose if they coincide), as Nav2's planners do.
+centre instead.  Two different points in the same free cell give a Path
+straight between them; a start equal to the goal is refused with
+``start_equals_goal`` (an empty plan and that reason, as the reliability
+issue asks; Nav2's planners would answer with one pose instead).
 
 Planning runs in its own callback group on a multi-threaded executor, so maps,
 poses and parameter requests are served while a plan runs; each plan uses the
@@ -104,6 +106,10 @@ __all__ = ['AacoPlannerNode', 'ParameterError', 'NoMapError', 'NoStartError', 'W
 DIAGNOSTIC_NAME = 'aaco_planner: plan'
 
 
+# Start and goal closer than this are the same point [m].
+_SAME_POINT_M = 1e-6
+
+
 class ParameterError(ValueError):
     """The start-up parameters break a rule (the node refuses to start)."""
 
@@ -124,6 +130,12 @@ class WrongFrameError(PlanningError):
     """A pose is not in the map's frame (there is no TF lookup)."""
 
     code = 'wrong_frame'
+
+
+class StartEqualsGoalError(PlanningError):
+    """Start and goal are the same point: there is nothing to plan."""
+
+    code = 'start_equals_goal'
 
 
 class InvalidRequestError(PlanningError):
@@ -441,6 +453,10 @@ class AacoPlannerNode(Node):
             raise GoalOutsideMapError(
                 f'goal ({goal_xy[0]:.3f}, {goal_xy[1]:.3f}) m is outside the map ({bounds})')
         result = None
+        if math.dist(start_xy, goal_xy) <= _SAME_POINT_M:
+            raise StartEqualsGoalError(
+                f'start and goal are the same point ({goal_xy[0]:.3f}, {goal_xy[1]:.3f}) m: '
+                f'nothing to plan')
         if start_cell == goal_cell and grid.is_free(*start_cell):
             points = np.array([start_xy, goal_xy])
             code, reason = 'success', 'start and goal lie in the same free cell'
