@@ -44,7 +44,7 @@
     # improvement 5: keep the K allowed neighbours nearest the goal; 8 is off (range [1, 8])
     pruning_k: 5
     # stop after this many iterations without a shorter best path; 0 is off (range [0, 10000])
-    stagnation_limit: 5
+    stagnation_limit: 3
     # improvement 3: line-of-sight shortcutting with the exact (every touched cell) or the
     # paper's sampled test, or none (one of: exact, sampled, none)
     smoothing: 'exact'

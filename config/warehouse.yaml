@@ -18,7 +18,7 @@
     corridor_radius_cells: 3
     ant_count: 50
     max_iterations: 100
-    stagnation_limit: 5
+    stagnation_limit: 3
     # The paper's values for the colony.
     alpha: 1.0
     beta: 7.0

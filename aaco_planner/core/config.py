@@ -67,7 +67,7 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 'improvement 4: elite deposit e*Q/L_best on the best path; 0 is off', 0.0, 1e3),
     ConfigField('pruning_k', int, 5,
                 'improvement 5: keep the K allowed neighbours nearest the goal; 8 is off', 1, 8),
-    ConfigField('stagnation_limit', int, 5,
+    ConfigField('stagnation_limit', int, 3,
                 'stop after this many iterations without a shorter best path; 0 is off',
                 0, 10000),
     ConfigField('smoothing', str, 'exact',
@@ -137,7 +137,7 @@ class PlannerConfig:
     gamma: float = 3.0
     elite_weight: float = 2.0
     pruning_k: int = 5
-    stagnation_limit: int = 5
+    stagnation_limit: int = 3
     smoothing: str = 'exact'
     shortcut: str = 'greedy'
     los_sample_step: float = 0.5

@@ -7,6 +7,7 @@ on an already inflated :class:`~aaco_planner.core.grid.GridMap`.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import time
 from typing import Callable, Sequence
@@ -233,8 +234,10 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         except NoPathError:
             if factor > 1:
                 # The coarse grid may close a gap the full grid leaves open.
-                return plan(grid, requested_start, requested_goal,
-                            _full_resolution(config, t_begin), should_stop=should_stop)
+                result = plan(grid, requested_start, requested_goal,
+                              _full_resolution(config, t_begin), should_stop=should_stop)
+                return replace(result, reason=f'{result.reason} (the coarse grid closed the way; '
+                                              f'planned at full resolution)')
             raise NoPathError(
                 f'no path from cell {start} to cell {goal}: they are not connected on the '
                 f'inflated map') from None
