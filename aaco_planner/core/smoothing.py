@@ -25,11 +25,38 @@ __all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'MATRIX_MAX_POINTS']
 MATRIX_MAX_POINTS = 160
 # Look-ahead candidates tested per batch, farthest first, on long paths.
 _BATCH = 64
+# Sample spacings [cells] of the cheap rejection passes before the exact test.
+_PREFILTER_STEPS = (8.0, 1.0)
+
+
+def _exact_prefiltered(blocked: NDArray[np.bool_], starts: NDArray[np.intp],
+                       ends: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """
+    Run the exact test, rejecting most blocked segments first with cheap samples.
+
+    A sample point that falls in a blocked cell lies in that cell's closed
+    square, so the segment touches it: a sampled "blocked" is always an exact
+    "blocked".  Only the segments the samples pass get the exact test, which
+    decides alone.
+    """
+    starts = np.asarray(starts)
+    ends = np.asarray(ends)
+    ok = np.ones(len(starts), dtype=bool)
+    survivors = np.arange(len(starts))
+    # Sparse samples first (inflated obstacles are thick), then one per cell.
+    for step in _PREFILTER_STEPS:
+        if not len(survivors):
+            return ok
+        ok[survivors] = segments_clear_sampled(blocked, starts[survivors], ends[survivors], step)
+        survivors = np.flatnonzero(ok)
+    if len(survivors):
+        ok[survivors] = segments_clear(blocked, starts[survivors], ends[survivors])
+    return ok
 
 
 def _clear_fn(mode: str, step_cells: float):
     if mode == 'exact':
-        return segments_clear
+        return _exact_prefiltered
     if mode == 'sampled':
         return lambda blocked, a, b: segments_clear_sampled(blocked, a, b, step_cells)
     raise ValueError(f'smoothing mode must be exact, sampled or none, got {mode!r}')
