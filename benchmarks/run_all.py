@@ -27,7 +27,7 @@ from benchmarks import suite_real  # noqa: E402
 from benchmarks import sweep as bsweep  # noqa: E402
 from benchmarks.maps import paper_maps  # noqa: E402
 
-SECTIONS = ('tables', 'sweep', 'movingai', 'ros', 'peers', 'scale')
+SECTIONS = ('tables', 'shortcut', 'sweep', 'movingai', 'ros', 'peers', 'scale')
 
 
 def _write(path: Path, title: str, header: list[str], body: list[str]) -> None:
@@ -96,6 +96,13 @@ def main(argv: list[str] | None = None) -> int:
         except ImportError as exc:
             print(f'figures skipped: {exc}', flush=True)
         timings.append(('tables', time.perf_counter() - t0))
+
+    if 'shortcut' in sections:
+        t0 = time.perf_counter()
+        from benchmarks import shortcut as bshortcut
+        _write(out / 'shortcut.md', 'Greedy against optimal shortcutting', header,
+               bshortcut.shortcut_markdown(3 if quick else None))
+        timings.append(('shortcut', time.perf_counter() - t0))
 
     if 'sweep' in sections:
         t0 = time.perf_counter()
