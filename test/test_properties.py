@@ -114,9 +114,7 @@ def draw_config(src) -> dict:
             lo, hi = SMALL_RANGES.get(spec.name, (int(spec.min), int(spec.max)))
             values[spec.name] = src.integers(lo, hi)
         elif spec.name == 'los_sample_step':
-            # Steps near 0 are a known bug (core_bugs.md 2; xfail tests in
-            # test_line_of_sight.py and test_planner.py): keep them out of these cases.
-            values[spec.name] = src.floats(max(float(spec.min), 0.01), float(spec.max))
+            values[spec.name] = src.floats(float(spec.min), float(spec.max))
         elif spec.name in ('goal_tolerance_m', 'start_escape_m') and src.boolean():
             values[spec.name] = src.floats(0.0, 3.0)
         else:
