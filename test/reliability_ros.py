@@ -85,9 +85,9 @@ def fresh_domain_id(*, lease: bool = False) -> int:
     Each test process locks up to :data:`DOMAINS_PER_PROCESS` ids (a file lock
     per id, released when the process ends, so concurrent test runs of several
     people never share a domain) and hands them out in turn, so consecutive
-    sessions of one process get different domains too.  With ``lease`` the id stays out of circulation until
-    :func:`release_domain_id` (a long-lived Session must not share its domain
-    with a node started while it runs).
+    sessions of one process get different domains too.  With ``lease`` the id
+    stays out of circulation until :func:`release_domain_id` (a long-lived
+    Session must not share its domain with a node started while it runs).
     """
     with _domain_lock:
         domain = None

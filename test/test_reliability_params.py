@@ -184,7 +184,7 @@ BAD_RUNTIME = [
     ('tau_astar', T.DOUBLE, 1.0, ['tau_base']),
     ('tau_base', T.DOUBLE, 20.0, ['tau_astar']),
     ('stagnation_limit', T.INTEGER, 200, ['max_iterations']),
-    ('max_iterations', T.INTEGER, 3, ['stagnation_limit']),
+    ('max_iterations', T.INTEGER, 2, ['stagnation_limit']),
     ('downsample_factor', T.INTEGER, 4, ['odd']),
     ('robot_radius', T.DOUBLE, -0.1, []),
     ('occupied_threshold', T.INTEGER, 0, []),
