@@ -15,7 +15,8 @@ from typing import Any, NamedTuple
 from .errors import InvalidConfigError
 
 __all__ = ['ConfigField', 'CONFIG_FIELDS', 'PlannerConfig', 'PRESETS', 'ALGORITHMS',
-           'HEURISTICS', 'SMOOTHING_MODES', 'SHORTCUT_MODES']
+           'HEURISTICS', 'SMOOTHING_MODES', 'SHORTCUT_MODES', 'range_problem',
+           'validation_problems']
 
 ALGORITHMS = ('aaco', 'aco', 'astar')
 HEURISTICS = ('goal', 'bidirectional', 'bidirectional_enhanced')
@@ -217,6 +218,34 @@ def _coerce(spec: ConfigField, value: Any) -> Any:
         raise InvalidConfigError(f'{spec.name} must be a number, got {value!r}') from None
 
 
+def range_problem(spec: Any, value: Any) -> str | None:
+    """
+    Return why ``value`` breaks ``spec``'s choices or range, or None when it fits.
+
+    ``spec`` is a :class:`ConfigField` or anything with the same ``name``,
+    ``type``, ``min``, ``max``, ``min_exclusive`` and ``choices`` (the ROS
+    parameter table uses it too, so both say the same thing).  Types are not
+    checked here.
+    """
+    if spec.choices is not None:
+        if value in spec.choices:
+            return None
+        return f'{spec.name} = {value!r} is not one of {", ".join(spec.choices)}'
+    if spec.type not in (int, float) or isinstance(value, bool):
+        return None
+    number = float(value)
+    if not math.isfinite(number):
+        return f'{spec.name} = {value} must be finite'
+    if spec.min is not None:
+        if spec.min_exclusive and number <= spec.min:
+            return f'{spec.name} = {value} must be > {spec.min:g}'
+        if number < spec.min:
+            return f'{spec.name} = {value} must be >= {spec.min:g}'
+    if spec.max is not None and number > spec.max:
+        return f'{spec.name} = {value} must be <= {spec.max:g}'
+    return None
+
+
 def validation_problems(values: dict[str, Any]) -> list[str]:
     """
     Return every range and cross-field problem of a ``{name: value}`` dict.
@@ -227,26 +256,8 @@ def validation_problems(values: dict[str, Any]) -> list[str]:
     """
     merged = {f.name: f.default for f in CONFIG_FIELDS}
     merged.update(values)
-    problems = []
-    for spec in CONFIG_FIELDS:
-        value = merged[spec.name]
-        if spec.choices is not None:
-            if value not in spec.choices:
-                problems.append(
-                    f'{spec.name} = {value!r} is not one of {", ".join(spec.choices)}')
-            continue
-        if spec.type in (int, float) and not isinstance(value, bool):
-            number = float(value)
-            if not math.isfinite(number):
-                problems.append(f'{spec.name} = {value} must be finite')
-                continue
-            if spec.min is not None:
-                if spec.min_exclusive and number <= spec.min:
-                    problems.append(f'{spec.name} = {value} must be > {spec.min:g}')
-                elif number < spec.min:
-                    problems.append(f'{spec.name} = {value} must be >= {spec.min:g}')
-            if spec.max is not None and number > spec.max:
-                problems.append(f'{spec.name} = {value} must be <= {spec.max:g}')
+    problems = [problem for spec in CONFIG_FIELDS
+                if (problem := range_problem(spec, merged[spec.name])) is not None]
     # Cross-field rules.
     if merged['astar_init'] and not merged['tau_astar'] >= merged['tau_base']:
         problems.append(f'tau_astar = {merged["tau_astar"]} must be >= tau_base = '

@@ -32,12 +32,12 @@ beta 5.0``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 import sys
 from typing import Any, Mapping, NamedTuple
 
 from aaco_planner.core.config import CONFIG_FIELDS
 from aaco_planner.core.config import PlannerConfig
+from aaco_planner.core.config import range_problem
 from aaco_planner.core.config import validation_problems as core_validation_problems
 from aaco_planner.core.grid import DEFAULT_MAX_MAP_CELLS
 
@@ -270,22 +270,11 @@ def value_problem(name: str, value: Any) -> str | None:
         if spec.type is float and isinstance(value, int) and not isinstance(value, bool):
             hint = f' (write {value}.0)'
         return f'{name} must be a {expected}, got {value!r}{hint}'
-    if spec.choices is not None and value not in spec.choices:
-        return f'{name} = {value!r} is not one of {", ".join(spec.choices)}'
-    if spec.type is str:
-        if not spec.allow_empty and not value:
-            return f'{name} must not be empty'
-        return None
-    if spec.type in (int, float):
-        if not math.isfinite(value):
-            return f'{name} = {value} must be finite'
-        if spec.min is not None:
-            if spec.min_exclusive and value <= spec.min:
-                return f'{name} = {value} must be > {_format_bound(spec.min)}'
-            if value < spec.min:
-                return f'{name} = {value} must be >= {_format_bound(spec.min)}'
-        if spec.max is not None and value > spec.max:
-            return f'{name} = {value} must be <= {_format_bound(spec.max)}'
+    problem = range_problem(spec, value)
+    if problem is not None:
+        return problem
+    if spec.type is str and not spec.allow_empty and not value:
+        return f'{name} must not be empty'
     return None
 
 
