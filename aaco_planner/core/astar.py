@@ -73,9 +73,9 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
 
     Notes
     -----
-    The open set is a binary heap of ``(f, counter, cell)`` with lazy
-    deletion; the counter breaks ties first-in first-out so cells are never
-    compared.  The grid is padded with a blocked border so the inner loop
+    The open set is a binary heap of ``(f, h, counter, cell)`` with lazy
+    deletion: ties on f go to the cell nearer the goal, then first-in
+    first-out by the counter, so cells are never compared.  The grid is padded with a blocked border so the inner loop
     needs no bounds checks.
 
     Examples
@@ -98,15 +98,18 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
         raise NoPathError(f'start {tuple(start)} or goal {tuple(goal)} is blocked')
     goal_row, goal_col = divmod(g_idx, stride)
     n, e, w, so = -stride, 1, -1, stride
-    # (offset, cost, side_a, side_b); side offsets are 0 for straight moves.
-    moves = ((n, 1.0, 0, 0), (so, 1.0, 0, 0), (w, 1.0, 0, 0), (e, 1.0, 0, 0),
-             (n + w, SQRT2, n, w), (n + e, SQRT2, n, e),
-             (so + w, SQRT2, so, w), (so + e, SQRT2, so, e))
+    straight = (n, so, w, e)
+    # (offset, side_a, side_b): a diagonal needs both side cells free.
+    diagonal = ((n + w, n, w), (n + e, n, e), (so + w, so, w), (so + e, so, e))
     diag_gain = SQRT2 - 2.0
     inf = math.inf
-    g_cost = {s: 0.0}
-    parent = {s: -1}
-    closed = set()
+    size = len(free)
+    # Flat lists, not dicts: indexing is the inner loop's main cost.
+    g_cost = [inf] * size
+    g_cost[s] = 0.0
+    parent = [-1] * size
+    # free and not yet closed; `free` itself stays as it is for the corner rule.
+    open_ok = free[:]
     tie = count()
     row, col = divmod(s, stride)
     dr, dc = abs(row - goal_row), abs(col - goal_col)
@@ -116,11 +119,11 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     expansions = 0
     while open_heap:
         _, _, _, cur = heappop(open_heap)
-        if cur in closed:
-            continue
+        if not open_ok[cur]:
+            continue  # a stale entry of a closed cell
         if cur == g_idx:
             break
-        closed.add(cur)
+        open_ok[cur] = False
         expansions += 1
         if not expansions & 4095:
             if deadline is not None and time.perf_counter() > deadline:
@@ -128,21 +131,29 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
             if should_stop is not None and should_stop():
                 raise PlanningCancelledError(f'A* cancelled after {expansions} expansions')
         g_cur = g_cost[cur]
-        for off, cost, side_a, side_b in moves:
+        g_straight = g_cur + 1.0
+        g_diagonal = g_cur + SQRT2
+        for off in straight:
             nxt = cur + off
-            if not free[nxt] or nxt in closed:
-                continue
-            if side_a and not (free[cur + side_a] and free[cur + side_b]):
-                continue
-            g_new = g_cur + cost
-            if g_new < g_cost.get(nxt, inf):
-                g_cost[nxt] = g_new
+            if open_ok[nxt] and g_straight < g_cost[nxt]:
+                g_cost[nxt] = g_straight
                 parent[nxt] = cur
                 row, col = divmod(nxt, stride)
                 dr = row - goal_row if row > goal_row else goal_row - row
                 dc = col - goal_col if col > goal_col else goal_col - col
                 h = dr + dc + diag_gain * (dr if dr < dc else dc)
-                heappush(open_heap, (g_new + h, h, next(tie), nxt))
+                heappush(open_heap, (g_straight + h, h, next(tie), nxt))
+        for off, side_a, side_b in diagonal:
+            nxt = cur + off
+            if open_ok[nxt] and g_diagonal < g_cost[nxt] and free[cur + side_a] \
+                    and free[cur + side_b]:
+                g_cost[nxt] = g_diagonal
+                parent[nxt] = cur
+                row, col = divmod(nxt, stride)
+                dr = row - goal_row if row > goal_row else goal_row - row
+                dc = col - goal_col if col > goal_col else goal_col - col
+                h = dr + dc + diag_gain * (dr if dr < dc else dc)
+                heappush(open_heap, (g_diagonal + h, h, next(tie), nxt))
     else:
         raise NoPathError(f'no 8-connected path from {tuple(start)} to {tuple(goal)} '
                           f'({expansions} cells searched)')
