@@ -75,8 +75,8 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     -----
     The open set is a binary heap of ``(f, h, counter, cell)`` with lazy
     deletion: ties on f go to the cell nearer the goal, then first-in
-    first-out by the counter, so cells are never compared.  The grid is padded with a blocked border so the inner loop
-    needs no bounds checks.
+    first-out by the counter, so cells are never compared.  The grid is
+    padded with a blocked border so the inner loop needs no bounds checks.
 
     Examples
     --------
