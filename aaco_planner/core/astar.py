@@ -133,6 +133,8 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
         g_cur = g_cost[cur]
         g_straight = g_cur + 1.0
         g_diagonal = g_cur + SQRT2
+        # Two loops, not one over (offset, cost, sides): this is the hot loop, and the
+        # straight moves then skip the corner check and the tuple unpacking.
         for off in straight:
             nxt = cur + off
             if open_ok[nxt] and g_straight < g_cost[nxt]:

@@ -158,6 +158,25 @@ class Scenario(NamedTuple):
     optimal_length: float
 
 
+def _read_file(path: str | Path, missing_what: str, read_what: str,
+               encoding: str | None = None) -> str | bytes:
+    """
+    Return a file's text (or bytes without ``encoding``), or raise InvalidMapError.
+
+    The messages name the file: ``'<missing_what> not found: <path>'`` and
+    ``'cannot read <read_what> <path>: <reason>'``.
+    """
+    source = str(path)
+    try:
+        if encoding is None:
+            return Path(path).read_bytes()
+        return Path(path).read_text(encoding=encoding)
+    except FileNotFoundError:
+        raise InvalidMapError(f'{missing_what} not found: {source}') from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidMapError(f'cannot read {read_what} {source}: {exc}') from None
+
+
 # ---------------------------------------------------------------------------
 # map_server YAML
 
@@ -332,12 +351,7 @@ def load_map_server_yaml(path: str | os.PathLike, *,
     """
     yaml_path = Path(path)
     source = str(yaml_path)
-    try:
-        text = yaml_path.read_text(encoding='utf-8')
-    except FileNotFoundError:
-        raise InvalidMapError(f'map YAML not found: {source}') from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidMapError(f'cannot read map YAML {source}: {exc}') from None
+    text = _read_file(yaml_path, 'map YAML', 'map YAML', 'utf-8')
     values = parse_map_yaml(text, source)
     missing = [key for key in _REQUIRED_KEYS if key not in values]
     if missing:
@@ -499,13 +513,7 @@ def read_pgm(path: str | os.PathLike, *,
 
     """
     source = str(path)
-    try:
-        with open(path, 'rb') as stream:
-            data = stream.read()
-    except FileNotFoundError:
-        raise InvalidMapError(f'map image not found: {source}') from None
-    except OSError as exc:
-        raise InvalidMapError(f'cannot read map image {source}: {exc}') from None
+    data = _read_file(path, 'map image', 'map image')
     magic = data[:2]
     if magic not in (b'P5', b'P2'):
         raise InvalidMapError(
@@ -590,12 +598,7 @@ def load_movingai_map(path: str | os.PathLike, *,
 
     """
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding='ascii')
-    except FileNotFoundError:
-        raise InvalidMapError(f'Moving AI map not found: {source}') from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidMapError(f'cannot read Moving AI map {source}: {exc}') from None
+    text = _read_file(path, 'Moving AI map', 'Moving AI map', 'ascii')
     lines = text.splitlines()
     header: dict[str, str] = {}
     index = 0
@@ -675,12 +678,7 @@ def load_movingai_scenarios(path: str | os.PathLike) -> list[Scenario]:
 
     """
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding='utf-8')
-    except FileNotFoundError:
-        raise InvalidMapError(f'Moving AI scenario file not found: {source}') from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidMapError(f'cannot read Moving AI scenarios {source}: {exc}') from None
+    text = _read_file(path, 'Moving AI scenario file', 'Moving AI scenarios', 'utf-8')
     scenarios = []
     for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
