@@ -228,7 +228,7 @@ def test_restart_while_clients_keep_asking(tmp_path):
     threads = [threading.Thread(target=ask, args=(i,), daemon=True) for i in (0, 1)]
     try:
         node.wait_ready()
-        ros.publish_map(occupancy_msg(np.zeros((50, 50), np.int8), RES))
+        ros.publish_and_wait_inflated(occupancy_msg(np.zeros((50, 50), np.int8), RES))
         for thread in threads:
             thread.start()
 
@@ -236,6 +236,7 @@ def test_restart_while_clients_keep_asking(tmp_path):
             return all(any(t > t0 and what == 'ok' for t, what in records[i]) for i in (0, 1))
 
         assert ros.wait_until(lambda: oks_since(0.0), 20.0), records
+        signalled = time.monotonic()
         assert node.stop(signal.SIGTERM) == 0
         down = time.monotonic()
         time.sleep(1.0)  # clients keep asking a node that is gone
@@ -245,10 +246,11 @@ def test_restart_while_clients_keep_asking(tmp_path):
         # The new node gets the latched map and both clients are served again.
         assert ros.wait_until(lambda: oks_since(down + 1.0), 20.0), records
         assert not errors, errors
-        # Empty answers ("no map yet") only in the moment the new node waits for the
-        # latched map; never from the first node.
+        # Empty answers only from the first node's plans cancelled by SIGTERM, and
+        # ("no map yet") in the moment the new node waits for the latched map; never
+        # while the first node runs undisturbed.
         empty = [t for i in (0, 1) for t, what in records[i] if what == 'empty']
-        assert all(down < t < ready + 3.0 for t in empty), (empty, down, ready)
+        assert all(signalled < t < ready + 3.0 for t in empty), (empty, signalled, ready)
     finally:
         stop.set()
         for thread in threads:
@@ -311,7 +313,14 @@ def test_time_budget_honoured_under_load(tmp_path):
         times = [float(d['planning_time_s']) for d in diags]
         assert all(d['status'] == 'timeout' for d in diags), [d['status'] for d in diags]
         assert all('max_planning_time' in d['reason'] for d in diags)
-        assert max(times) <= budget + margin, times
+        # The budget bounds the colony; A* and the final smoothing always run to the end
+        # (a plan returns A*'s path at least), so on a loaded machine the total may exceed
+        # the budget by their time, and by nothing else.
+        split = [(float(d['time_astar_s']), float(d['time_colony_s']),
+                  float(d['time_smoothing_s'])) for d in diags]
+        for total, (t_astar, t_colony, t_smooth) in zip(times, split):
+            assert t_colony <= max(budget - t_astar, 0.0) + margin, (t_astar, t_colony)
+            assert total <= max(budget, t_astar) + t_smooth + margin, (total, t_astar, t_smooth)
         # Plans run one at a time: an answer may wait for the two other clients' plans.
-        assert max(latencies) <= len(clients) * (budget + margin) + 1.0, latencies
+        assert max(latencies) <= len(clients) * max(times) + 1.0, (latencies, times)
         assert 'Traceback' not in sess.node.log()

@@ -325,7 +325,9 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
             if steps >= max_steps:
                 dead_total += len(act)
                 break
-            if not steps & 255:
+            # Every 8 steps: one step is tens of microseconds alone, but on a loaded
+            # machine a thread waiting for the GIL can make it milliseconds.
+            if not steps & 7:
                 if should_stop is not None and should_stop():
                     raise PlanningCancelledError(f'colony cancelled in iteration {iteration}')
                 if deadline is not None and time.perf_counter() > deadline:
