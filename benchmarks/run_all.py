@@ -100,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     if 'shortcut' in sections:
         t0 = time.perf_counter()
         from benchmarks import shortcut as bshortcut
-        _write(out / 'shortcut.md', 'Greedy against optimal shortcutting', header,
+        _write(out / 'shortcut.md',
+               'Greedy against optimal shortcutting, raw against smoothed deposit', header,
                bshortcut.shortcut_markdown(3 if quick else None))
         timings.append(('shortcut', time.perf_counter() - t0))
 

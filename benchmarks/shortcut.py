@@ -1,8 +1,9 @@
 """
-Greedy (the paper's rule) against optimal shortcutting on the paper-size maps.
+Greedy (the paper's rule) against optimal shortcutting, and the smoothed deposit.
 
 ``python benchmarks/shortcut.py`` writes ``benchmarks/results/shortcut.md``:
-A*-ACO with each ``shortcut`` mode and A* + smoothing with each, on the same
+A*-ACO with each ``shortcut`` mode, with ``deposit_length`` raw (the paper)
+and smoothed (ours), and A* + smoothing with each shortcut mode, on the same
 maps and planner seeds as Tables 1 and 2, as ratios to the best strict
 cell-centre path.
 """
@@ -24,6 +25,10 @@ SEEDS = (0, 1, 2)
 ROWS = (
     ('A*-ACO, greedy (default)', {'algorithm': 'aaco', 'shortcut': 'greedy'}),
     ('A*-ACO, optimal', {'algorithm': 'aaco', 'shortcut': 'optimal'}),
+    ('A*-ACO, smoothed deposit, greedy',
+     {'algorithm': 'aaco', 'shortcut': 'greedy', 'deposit_length': 'smoothed'}),
+    ('A*-ACO, smoothed deposit, optimal',
+     {'algorithm': 'aaco', 'shortcut': 'optimal', 'deposit_length': 'smoothed'}),
     ('A* + smoothing, greedy', {'algorithm': 'astar', 'shortcut': 'greedy'}),
     ('A* + smoothing, optimal', {'algorithm': 'astar', 'shortcut': 'optimal'}),
 )
@@ -63,7 +68,8 @@ def main() -> int:
     """Run the comparison and write ``results/shortcut.md``."""
     lines = common.environment_lines('python benchmarks/shortcut.py')
     out = RESULTS / 'shortcut.md'
-    out.write_text('\n'.join(['# Greedy against optimal shortcutting', ''] + lines + ['']
+    out.write_text('\n'.join(['# Greedy against optimal shortcutting, raw against smoothed '
+                              'deposit', ''] + lines + ['']
                              + shortcut_markdown()) + '\n')
     print(f'wrote {out}')
     return 0

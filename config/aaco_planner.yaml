@@ -51,6 +51,10 @@
     # how smoothing picks shortcuts: greedy (the paper: farthest visible point) or optimal
     # (shortest chain of mutually visible path points; ours) (one of: greedy, optimal)
     shortcut: 'greedy'
+    # the length that scores an ant (deposit, iteration best, elite, stagnation): raw (the
+    # paper: its 8-connected length) or smoothed (ours: after greedy shortcutting with the
+    # smoothing test; shorter paths, several times slower) (one of: raw, smoothed)
+    deposit_length: 'raw'
     # sample spacing delta of the sampled line-of-sight test [cells] (range [0.01, 10])
     los_sample_step: 0.5
     # a blocked goal moves to the nearest free cell within this distance [m] (range [0, 1000])

@@ -55,7 +55,7 @@ def _trad(**overrides):
     return base
 
 
-def assert_valid_outcome(graph, out, start, goal):
+def assert_valid_outcome(graph, out, start, goal, scored_raw=True):
     s, g = graph.node(start), graph.node(goal)
     candidates = [out.best_nodes] + [nodes for _, _, nodes in out.candidates]
     for nodes in candidates:
@@ -71,7 +71,8 @@ def assert_valid_outcome(graph, out, start, goal):
     assert lengths[0] == pytest.approx(out.best_length)
     nodes = out.best_nodes
     cells = graph.node_cells[nodes]
-    assert out.best_length == pytest.approx(float(np.hypot(*np.diff(cells, axis=0).T).sum()))
+    if scored_raw:
+        assert out.best_length == pytest.approx(float(np.hypot(*np.diff(cells, axis=0).T).sum()))
     hist = out.history
     assert len(hist) == out.iterations_run
     assert np.all(np.diff(hist) <= 1e-12), 'history must not increase'
@@ -437,3 +438,51 @@ def test_huge_eta_never_picks_a_forbidden_slot():
     with np.errstate(over='ignore', invalid='ignore'):
         out = run_colony(graph, (0, 0), (0, 2), config, np.random.default_rng(0))
     assert graph.node_cells[out.best_nodes].tolist() == [[0, 0], [0, 1], [0, 2]]
+
+
+def _path_length(cells) -> float:
+    step = np.diff(np.asarray(cells, dtype=np.float64), axis=0)
+    return float(np.hypot(step[:, 0], step[:, 1]).sum())
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_smoothed_deposit_scores_by_the_smoothed_length(seed):
+    """deposit_length='smoothed': every kept length is that path's greedy-smoothed length."""
+    from aaco_planner.core.smoothing import smooth_path
+
+    blocked, cells, _ = _connected_map(seed, size=16)
+    goal = (15, 15)
+    graph, raw = _run(blocked, (0, 0), goal, seed=seed, astar_cells=cells)
+    graph, smoothed = _run(blocked, (0, 0), goal, seed=seed, astar_cells=cells,
+                           deposit_length='smoothed')
+    assert_valid_outcome(graph, smoothed, (0, 0), goal, scored_raw=False)
+    for length, _, nodes in smoothed.candidates:
+        path = graph.node_cells[nodes]
+        assert length == pytest.approx(_path_length(smooth_path(blocked, path)), abs=1e-9)
+        assert length <= _path_length(path) + 1e-9
+    for length, _, nodes in raw.candidates:
+        assert length == pytest.approx(_path_length(graph.node_cells[nodes]), abs=1e-9)
+    assert smoothed.best_length == smoothed.candidates[0][0]
+    # Same seed, same first moves: the first iteration's best can only score lower.
+    assert smoothed.history[0] <= raw.history[0] + 1e-9
+
+
+def test_smoothed_deposit_changes_the_colony():
+    """Over a few maps the smoothed score steers the colony elsewhere than the raw one."""
+    differs = 0
+    for seed in range(6):
+        blocked, cells, _ = _connected_map(seed, size=16)
+        _, raw = _run(blocked, (0, 0), (15, 15), seed=seed, astar_cells=cells)
+        _, smoothed = _run(blocked, (0, 0), (15, 15), seed=seed, astar_cells=cells,
+                           deposit_length='smoothed')
+        differs += not np.allclose(raw.pheromone, smoothed.pheromone)
+    assert differs >= 4
+
+
+def test_smoothed_deposit_with_smoothing_none_is_the_raw_run():
+    blocked, cells, _ = _connected_map(3, size=16)
+    _, raw = _run(blocked, (0, 0), (15, 15), seed=3, astar_cells=cells, smoothing='none')
+    _, same = _run(blocked, (0, 0), (15, 15), seed=3, astar_cells=cells, smoothing='none',
+                   deposit_length='smoothed')
+    assert np.array_equal(raw.history, same.history)
+    assert np.array_equal(raw.pheromone, same.pheromone)

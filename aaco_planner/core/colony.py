@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from .astar import NEIGHBOUR_OFFSETS, STEP_COSTS
 from .config import PlannerConfig
 from .errors import PlanningCancelledError
+from .smoothing import smooth_paths
 
 __all__ = ['ColonyGraph', 'ColonyOutcome', 'build_graph', 'heuristic_eta', 'heuristic_log_eta',
            'run_colony',
@@ -148,7 +149,8 @@ class ColonyOutcome:
     best_nodes : ndarray of int32 or None
         Node sequence of the shortest path found, start to goal.
     best_length : float
-        Its length [cells]; ``inf`` when no ant arrived.
+        Its length [cells] as scored (raw, or smoothed with
+        ``deposit_length='smoothed'``); ``inf`` when no ant arrived.
     best_iteration : int
         Iteration (1-based) at which it was first found; 0 if never.
     candidates : list of (float, int, ndarray)
@@ -208,11 +210,16 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
     max_candidates : int
         How many distinct iteration-best paths to keep for smoothing.
     should_stop : callable, optional
-        Polled every iteration and every 256 steps; True stops the run with
+        Polled every iteration and every 8 steps; True stops the run with
         :class:`PlanningCancelledError`.
 
     """
     s_node, g_node = graph.node(start), graph.node(goal)
+    # Scored by smoothed length: the smoothing sees only the colony's nodes
+    # (a corridor's outside counts as blocked), which can only lengthen a score.
+    score_smoothed = config.deposit_length == 'smoothed' and config.smoothing != 'none'
+    score_blocked = (graph.node_of < 0).reshape(graph.shape) if score_smoothed else None
+    score_cache: dict[bytes, float] = {}
     if s_node < 0 or g_node < 0:
         raise ValueError(f'start {start} and goal {goal} must be nodes of the graph')
     n_nodes = len(graph.node_cells)
@@ -348,6 +355,9 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
         if timed_out and not arrived.any():
             history.append(best_length)
             break
+        if score_smoothed and arrived.any():
+            length = _smoothed_lengths(graph, score_blocked, g_node, arrived, rec_ant_a,
+                                       rec_from_a, length, config, score_cache)
 
         tau *= 1.0 - rho
         if arrived.any():
@@ -390,3 +400,39 @@ def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int]
     return ColonyOutcome(best_nodes, best_length, best_iteration, kept,
                          np.asarray(history, dtype=np.float64), dead_total, iteration,
                          timed_out, stop_reason, tau.max(axis=1))
+
+
+def _smoothed_lengths(graph: ColonyGraph, blocked: NDArray[np.bool_], g_node: int,
+                      arrived: NDArray[np.bool_], rec_ant: NDArray[np.int64],
+                      rec_from: NDArray[np.int64], length: NDArray[np.float64],
+                      config: PlannerConfig, cache: dict[bytes, float]) -> NDArray[np.float64]:
+    """
+    Return ``length`` with each arrived ant's entry replaced by its smoothed length.
+
+    One batched greedy smoothing for the iteration's distinct new paths;
+    ``cache`` (path bytes to length) spares re-found paths over the run.
+    """
+    ants = np.flatnonzero(arrived)
+    used = arrived[rec_ant]
+    owner = rec_ant[used]
+    order = np.argsort(owner, kind='stable')  # each ant's moves, in step order
+    owner = owner[order]
+    visited = rec_from[used][order]
+    lo = np.searchsorted(owner, ants, 'left')
+    hi = np.searchsorted(owner, ants, 'right')
+    goal_cell = graph.node_cells[g_node][None, :]
+    paths = [np.vstack([graph.node_cells[visited[a:b]], goal_cell]) for a, b in zip(lo, hi)]
+    keys = [p.tobytes() for p in paths]
+    todo = {}
+    for key, p in zip(keys, paths):
+        if key not in cache:
+            todo.setdefault(key, p)
+    if todo:
+        smoothed = smooth_paths(blocked, list(todo.values()), config.smoothing,
+                                config.los_sample_step, 'greedy')
+        for key, points in zip(todo, smoothed):
+            step = np.diff(points.astype(np.float64), axis=0)
+            cache[key] = float(np.hypot(step[:, 0], step[:, 1]).sum())
+    out = length.copy()
+    out[ants] = [cache[key] for key in keys]
+    return out

@@ -15,13 +15,14 @@ from typing import Any, NamedTuple
 from .errors import InvalidConfigError
 
 __all__ = ['ConfigField', 'CONFIG_FIELDS', 'PlannerConfig', 'PRESETS', 'ALGORITHMS',
-           'HEURISTICS', 'SMOOTHING_MODES', 'SHORTCUT_MODES', 'range_problem',
+           'HEURISTICS', 'SMOOTHING_MODES', 'SHORTCUT_MODES', 'DEPOSIT_LENGTHS', 'range_problem',
            'validation_problems']
 
 ALGORITHMS = ('aaco', 'aco', 'astar')
 HEURISTICS = ('goal', 'bidirectional', 'bidirectional_enhanced')
 SMOOTHING_MODES = ('exact', 'sampled', 'none')
 SHORTCUT_MODES = ('greedy', 'optimal')
+DEPOSIT_LENGTHS = ('raw', 'smoothed')
 
 
 class ConfigField(NamedTuple):
@@ -78,6 +79,11 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 'how smoothing picks shortcuts: greedy (the paper: farthest visible point) or '
                 'optimal (shortest chain of mutually visible path points; ours)',
                 choices=SHORTCUT_MODES),
+    ConfigField('deposit_length', str, 'raw',
+                'the length that scores an ant (deposit, iteration best, elite, stagnation): '
+                'raw (the paper: its 8-connected length) or smoothed (ours: after greedy '
+                'shortcutting with the smoothing test; shorter paths, several times slower)',
+                choices=DEPOSIT_LENGTHS),
     ConfigField('los_sample_step', float, 0.5,
                 'sample spacing delta of the sampled line-of-sight test [cells]',
                 0.01, 10.0),
@@ -141,6 +147,7 @@ class PlannerConfig:
     stagnation_limit: int = 3
     smoothing: str = 'exact'
     shortcut: str = 'greedy'
+    deposit_length: str = 'raw'
     los_sample_step: float = 0.5
     goal_tolerance_m: float = 0.5
     start_escape_m: float = 0.5

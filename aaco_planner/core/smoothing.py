@@ -148,30 +148,34 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
 
 def _greedy_lockstep(blocked: NDArray[np.bool_], paths: list[NDArray[np.intp]],
                      clear) -> list[NDArray[np.intp]]:
-    """Greedy shortcuts of short paths, one batched test per round for all of them."""
-    anchors = [0] * len(paths)
-    chains = [[0] for _ in paths]
-    active = list(range(len(paths)))
-    while active:
-        js = [np.arange(anchors[k] + 1, len(paths[k])) for k in active]
-        starts = np.concatenate([np.broadcast_to(paths[k][anchors[k]], (len(j), 2))
-                                 for k, j in zip(active, js)])
-        ends = np.concatenate([paths[k][j] for k, j in zip(active, js)])
-        verdict = clear(blocked, starts, ends)
-        offset = 0
-        still = []
-        for k, j in zip(active, js):
-            ok = verdict[offset:offset + len(j)]
-            offset += len(j)
-            seen = np.flatnonzero(ok)
-            # The next point is in sight by contract, even where a sampled test disagrees.
-            nxt = int(j[seen[-1]]) if len(seen) else anchors[k] + 1
-            chains[k].append(nxt)
-            anchors[k] = nxt
-            if nxt < len(paths[k]) - 1:
-                still.append(k)
-        active = still
-    return [path[np.asarray(chain)] for path, chain in zip(paths, chains)]
+    """
+    Greedy shortcuts of short paths, one batched test per round for all of them.
+
+    Each round tests, for every unfinished path, its current anchor against
+    all its later points, and moves the anchor to the farthest one in sight.
+    """
+    lengths = np.array([len(p) for p in paths], dtype=np.intp)
+    padded = np.zeros((len(paths), int(lengths.max()), 2), dtype=np.intp)
+    for k, path in enumerate(paths):
+        padded[k, :len(path)] = path
+    kept = np.zeros(padded.shape[:2], dtype=bool)
+    kept[:, 0] = True
+    anchors = np.zeros(len(paths), dtype=np.intp)
+    active = np.arange(len(paths))
+    while len(active):
+        first = anchors[active] + 1
+        counts = lengths[active] - first  # >= 1: an active anchor is not the last point
+        group_start = np.cumsum(counts) - counts
+        rows = np.repeat(active, counts)
+        js = np.repeat(first - group_start, counts) + np.arange(int(counts.sum()))
+        verdict = clear(blocked, padded[rows, anchors[rows]], padded[rows, js])
+        # The next point is in sight by contract, even where a sampled test disagrees.
+        farthest = np.maximum.reduceat(np.where(verdict, js, -1), group_start)
+        nxt = np.maximum(farthest, first)
+        kept[active, nxt] = True
+        anchors[active] = nxt
+        active = active[nxt < lengths[active] - 1]
+    return [path[kept[k, :len(path)]] for k, path in enumerate(paths)]
 
 
 def _optimal_chain(visible: NDArray[np.bool_], path: NDArray[np.intp]) -> NDArray[np.intp]:
