@@ -144,16 +144,26 @@ def segments_clear_sampled(blocked: NDArray[np.bool_], starts: ArrayLike, ends: 
     if len(starts) == 0:
         return np.zeros(0, dtype=bool)
     height, width = blocked.shape
-    lengths = np.hypot(*(ends - starts).T)
+    delta = ends - starts
+    lengths = np.hypot(delta[:, 0], delta[:, 1])
     m = np.maximum(np.ceil(lengths / step_cells).astype(np.int64), 1)
     counts = m + 1
+    first = np.cumsum(counts) - counts
     seg = np.repeat(np.arange(len(starts)), counts)
-    k = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-    t = (k / m[seg])[:, None]
-    pts = starts[seg] + t * (ends[seg] - starts[seg])
-    cells = np.floor(pts + 0.5).astype(np.int64)
-    rows, cols = cells[:, 0], cells[:, 1]
-    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-    hit = np.ones(len(seg), dtype=bool)
-    hit[inside] = blocked[rows[inside], cols[inside]]
-    return np.bincount(seg[hit], minlength=len(starts)) == 0
+    t = (np.arange(int(counts.sum())) - first[seg]) / m[seg]
+    # Per coordinate, in the same operations as a + t (b - a): the same samples.
+    rows = np.floor(starts[seg, 0] + t * delta[seg, 0] + 0.5).astype(np.int64)
+    cols = np.floor(starts[seg, 1] + t * delta[seg, 1] + 0.5).astype(np.int64)
+    corners_inside = ((starts >= 0) & (ends >= 0)).all() \
+        and max(starts[:, 0].max(), ends[:, 0].max()) < height \
+        and max(starts[:, 1].max(), ends[:, 1].max()) < width
+    if corners_inside and blocked.flags.c_contiguous:
+        # The grid is convex, so every sample lies inside too; a flat view, no copy.
+        hit = blocked.reshape(-1)[rows * width + cols]
+    elif corners_inside:
+        hit = blocked[rows, cols]
+    else:
+        inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+        hit = np.ones(len(seg), dtype=bool)
+        hit[inside] = blocked[rows[inside], cols[inside]]
+    return ~np.logical_or.reduceat(hit, first)
