@@ -29,8 +29,14 @@ ROWS = (
      {'algorithm': 'aaco', 'shortcut': 'greedy', 'deposit_length': 'smoothed'}),
     ('A*-ACO, smoothed deposit, optimal',
      {'algorithm': 'aaco', 'shortcut': 'optimal', 'deposit_length': 'smoothed'}),
+    ('A*-ACO, 16-connected A*, greedy',
+     {'algorithm': 'aaco', 'shortcut': 'greedy', 'astar_connectivity': 16}),
+    ('A*-ACO, 16-connected A*, optimal',
+     {'algorithm': 'aaco', 'shortcut': 'optimal', 'astar_connectivity': 16}),
     ('A* + smoothing, greedy', {'algorithm': 'astar', 'shortcut': 'greedy'}),
     ('A* + smoothing, optimal', {'algorithm': 'astar', 'shortcut': 'optimal'}),
+    ('16-connected A* + smoothing, optimal',
+     {'algorithm': 'astar', 'shortcut': 'optimal', 'astar_connectivity': 16}),
 )
 
 

@@ -21,6 +21,9 @@
     ant_count: 50
     # iteration limit (range [1, 10000])
     max_iterations: 100
+    # moves of the A* guide: 8 (the paper) or 16 (ours: knight moves too, each crossing only
+    # free cells; paths nearer straight lines, which smooth shorter) (range [8, 16])
+    astar_connectivity: 8
     # improvement 1: seed pheromone on the A* path (tau_astar) over tau_base
     astar_init: true
     # initial pheromone tau_0 on every edge (range (0, 1e+06])

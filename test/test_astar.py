@@ -202,3 +202,96 @@ def test_movingai_scenarios(scen):
         start, goal = (s.start_y, s.start_x), (s.goal_y, s.goal_x)
         cells, length = astar(blocked, start, goal)
         assert_valid_path(blocked, cells, start, goal, length)
+
+
+# ---------------------------------------------------------------------------
+# 16-connected guide (ours)
+
+SQRT5 = math.sqrt(5.0)
+
+
+def dijkstra16(blocked: np.ndarray, start, goal) -> float:
+    """Return the 16-move optimum, each move allowed only when every cell it touches is free."""
+    from aaco_planner.core.line_of_sight import touched_cells
+
+    height, width = blocked.shape
+    moves = [(dr, dc) for dr in range(-2, 3) for dc in range(-2, 3)
+             if (dr or dc) and math.gcd(abs(dr), abs(dc)) == 1]
+    assert len(moves) == 16
+    dist = {tuple(start): 0.0}
+    heap = [(0.0, tuple(start))]
+    done = set()
+    while heap:
+        d, (r, c) = heapq.heappop(heap)
+        if (r, c) in done:
+            continue
+        done.add((r, c))
+        if (r, c) == tuple(goal):
+            return d
+        for dr, dc in moves:
+            nr, nc = r + dr, c + dc
+            if not (0 <= nr < height and 0 <= nc < width):
+                continue
+            cells = touched_cells((r, c), (nr, nc))
+            if blocked[cells[:, 0], cells[:, 1]].any():
+                continue
+            nd = d + math.hypot(dr, dc)
+            if nd < dist.get((nr, nc), math.inf):
+                dist[(nr, nc)] = nd
+                heapq.heappush(heap, (nd, (nr, nc)))
+    return math.inf
+
+
+@pytest.mark.parametrize('seed', range(15))
+def test_16_connected_optimal_against_reference(seed):
+    """Cost equals the 16-move optimum; cells are a valid 8-connected path; never worse."""
+    rng = np.random.default_rng(100 + seed)
+    height, width = rng.integers(2, 18, size=2)
+    blocked = rng.random((height, width)) < rng.uniform(0.0, 0.45)
+    free = np.argwhere(~blocked)
+    if len(free) < 2:
+        pytest.skip('no free cells')
+    for _ in range(6):
+        s, g = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2))
+        best = dijkstra16(blocked, s, g)
+        if math.isinf(best):
+            # 16-connected reachability is 8-connected reachability.
+            assert math.isinf(dijkstra(blocked, s, g))
+            with pytest.raises(NoPathError):
+                astar(blocked, s, g, connectivity=16)
+            continue
+        cells, cost = astar(blocked, s, g, connectivity=16)
+        assert cost == pytest.approx(best, abs=1e-9)
+        assert cost <= dijkstra(blocked, s, g) + 1e-9
+        assert_valid_path(blocked, cells, s, g, path_length(cells))
+        assert cost <= path_length(cells) + 1e-9
+
+
+def test_16_connected_open_grid_is_knight_moves():
+    cells, cost = astar(np.zeros((5, 9), bool), (0, 0), (4, 8), connectivity=16)
+    assert cost == pytest.approx(4 * SQRT5)
+    # Each knight move comes back as a straight and a diagonal step.
+    assert len(cells) == 9 and path_length(cells) == pytest.approx(4 * (1 + SQRT2))
+
+
+def test_16_connected_knight_move_squeezed_by_obstacles():
+    """With both 'other' side cells blocked, a knight move becomes three straight steps."""
+    blocked = np.zeros((3, 4), bool)
+    blocked[0, 2] = blocked[1, 0] = True
+    blocked[2, :] = True
+    cells, cost = astar(blocked, (0, 0), (1, 2), connectivity=16)
+    assert cost == pytest.approx(SQRT5)
+    assert cells.tolist() == [[0, 0], [0, 1], [1, 1], [1, 2]]
+
+
+def test_16_connected_refuses_a_knight_move_over_a_blocked_cell():
+    blocked = np.zeros((2, 3), bool)
+    blocked[1, 1] = True   # crossed by the move (0, 0) -> (1, 2)
+    cells, cost = astar(blocked, (0, 0), (1, 2), connectivity=16)
+    assert cost == pytest.approx(1 + 1 + 1)   # around through (0, 1), (0, 2)
+    assert cells.tolist() == [[0, 0], [0, 1], [0, 2], [1, 2]]
+
+
+def test_connectivity_other_than_8_or_16_is_refused():
+    with pytest.raises(ValueError, match='8 or 16'):
+        astar(np.zeros((3, 3), bool), (0, 0), (2, 2), connectivity=4)

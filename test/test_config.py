@@ -45,6 +45,8 @@ def test_paper_defaults():
         (1.0, 7.0, 0.9, 1.0, 50, 100)
     assert (cfg.tau_base, cfg.tau_astar, cfg.elite_weight, cfg.pruning_k) == (2.0, 15.0, 2.0, 5)
     assert cfg.algorithm == 'aaco' and cfg.smoothing == 'exact' and cfg.astar_init
+    # The paper's rules by default; ours are options.
+    assert (cfg.astar_connectivity, cfg.shortcut, cfg.deposit_length) == (8, 'greedy', 'raw')
 
 
 @pytest.mark.parametrize('name', sorted(PRESETS))
@@ -168,6 +170,15 @@ def test_cross_field_enhanced_heuristic():
         PlannerConfig(w_start=0.0, heuristic_epsilon=0.0)
     assert PlannerConfig(w_start=0.0, w_goal=0.0, heuristic='goal').w_goal == 0.0
     assert PlannerConfig(w_start=0.5, heuristic_epsilon=0.0).heuristic_epsilon == 0.0
+
+
+def test_astar_connectivity_is_8_or_16():
+    assert PlannerConfig(astar_connectivity=16).astar_connectivity == 16
+    for bad in (9, 12, 15):
+        with pytest.raises(InvalidConfigError, match='astar_connectivity = .* must be 8 or 16'):
+            PlannerConfig(astar_connectivity=bad)
+    assert validation_problems({'astar_connectivity': 12}) == [
+        'astar_connectivity = 12 must be 8 or 16']
 
 
 def test_cross_field_stagnation():

@@ -106,6 +106,8 @@ def draw_config(src) -> dict:
             values[spec.name] = src.boolean()
         elif spec.name == 'downsample_factor':
             values[spec.name] = src.choice([1, 1, 3, 5])
+        elif spec.name == 'astar_connectivity':
+            values[spec.name] = src.choice([8, 16])
         elif spec.name == 'max_planning_time_s':
             values[spec.name] = src.choice([0.0, 0.0, 0.0, src.floats(0.0, 0.002)])
         elif spec.name == 'stagnation_limit':

@@ -49,6 +49,10 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
     ConfigField('q', float, 1.0, 'pheromone deposit constant Q', 0.0, 1e6, min_exclusive=True),
     ConfigField('ant_count', int, 50, 'ants per iteration M', 1, 1000),
     ConfigField('max_iterations', int, 100, 'iteration limit', 1, 10000),
+    ConfigField('astar_connectivity', int, 8,
+                'moves of the A* guide: 8 (the paper) or 16 (ours: knight moves too, each '
+                'crossing only free cells; paths nearer straight lines, which smooth shorter)',
+                8, 16),
     ConfigField('astar_init', bool, True,
                 'improvement 1: seed pheromone on the A* path (tau_astar) over tau_base'),
     ConfigField('tau_base', float, 2.0, 'initial pheromone tau_0 on every edge',
@@ -134,6 +138,7 @@ class PlannerConfig:
     q: float = 1.0
     ant_count: int = 50
     max_iterations: int = 100
+    astar_connectivity: int = 8
     astar_init: bool = True
     tau_base: float = 2.0
     tau_astar: float = 15.0
@@ -275,6 +280,9 @@ def validation_problems(values: dict[str, Any]) -> list[str]:
         if merged['heuristic_epsilon'] == 0.0 and merged['w_start'] == 0.0:
             problems.append('heuristic_epsilon must be > 0 when w_start = 0 '
                             '(eta would be infinite at the goal)')
+    connectivity = merged['astar_connectivity']
+    if isinstance(connectivity, int) and connectivity not in (8, 16):
+        problems.append(f'astar_connectivity = {connectivity} must be 8 or 16')
     factor = merged['downsample_factor']
     if isinstance(factor, int) and factor > 1 and factor % 2 == 0:
         problems.append(f'downsample_factor = {factor} must be odd (1, 3, 5, ...) so that coarse '

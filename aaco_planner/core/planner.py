@@ -230,7 +230,8 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         t0 = time.perf_counter()
         try:
             astar_cells, astar_len = astar(plan_blocked, p_start, p_goal,
-                                           should_stop=should_stop)
+                                           should_stop=should_stop,
+                                           connectivity=config.astar_connectivity)
         except NoPathError:
             if factor > 1:
                 # The coarse grid may close a gap the full grid leaves open.

@@ -44,7 +44,9 @@ class PlanResult:
     raw_length_cells : float
         Length of ``raw_cells`` [cells].
     astar_length_cells : float or None
-        Length of the raw A* path [cells], when A* ran.
+        Cost of the A* path [cells], when A* ran: its length with 8-connected
+        moves; with ``astar_connectivity=16`` the cost with knight moves at
+        sqrt(5), at most the length of its rasterised cells.
     iterations : int
         The iteration (1-based) at which the returned path's raw best was
         first found; 0 when the A* path was returned.

@@ -54,6 +54,17 @@ def _exact_prefiltered(blocked: NDArray[np.bool_], starts: NDArray[np.intp],
     return ok
 
 
+def _clear_distinct(clear, blocked: NDArray[np.bool_], starts: NDArray[np.intp],
+                    ends: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """Run ``clear`` once per distinct segment: paths smoothed together share many."""
+    if len(starts) < 64 or blocked.size >= 2**31:  # small, or keys could pass 2**62
+        return clear(blocked, starts, ends)
+    width = blocked.shape[1]
+    keys = (starts[:, 0] * width + starts[:, 1]) * blocked.size + ends[:, 0] * width + ends[:, 1]
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    return clear(blocked, starts[first], ends[first])[inverse.reshape(-1)]
+
+
 def _clear_fn(mode: str, step_cells: float):
     if mode == 'exact':
         return _exact_prefiltered
@@ -126,7 +137,7 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
         pairs = [np.triu_indices(len(paths[k]), 1) for k in short]
         starts = np.concatenate([paths[k][i] for k, (i, _) in zip(short, pairs)])
         ends = np.concatenate([paths[k][j] for k, (_, j) in zip(short, pairs)])
-        verdict = clear(blocked, starts, ends)
+        verdict = _clear_distinct(clear, blocked, starts, ends)
         offset = 0
         for k, (i, j) in zip(short, pairs):
             n = len(paths[k])
@@ -168,7 +179,7 @@ def _greedy_lockstep(blocked: NDArray[np.bool_], paths: list[NDArray[np.intp]],
         group_start = np.cumsum(counts) - counts
         rows = np.repeat(active, counts)
         js = np.repeat(first - group_start, counts) + np.arange(int(counts.sum()))
-        verdict = clear(blocked, padded[rows, anchors[rows]], padded[rows, js])
+        verdict = _clear_distinct(clear, blocked, padded[rows, anchors[rows]], padded[rows, js])
         # The next point is in sight by contract, even where a sampled test disagrees.
         farthest = np.maximum.reduceat(np.where(verdict, js, -1), group_start)
         nxt = np.maximum(farthest, first)
