@@ -194,6 +194,8 @@ ROS_ROWS = [
     ('A*-ACO', {}),
     ('A*-ACO, downsample 3', {'downsample_factor': 3}),
     ('A*-ACO, downsample 5', {'downsample_factor': 5}),
+    ('A*-ACO, downsample 3, 16-connected A*, optimal',
+     {'downsample_factor': 3, 'astar_connectivity': 16, 'shortcut': 'optimal'}),
     ('A*-ACO, corridor 20 cells', {'corridor_radius_cells': 20}),
 ]
 
