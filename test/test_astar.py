@@ -18,8 +18,20 @@ SCEN_FILES = sorted(MOVINGAI.glob('*.scen')) if MOVINGAI.is_dir() else []
 SQRT2 = math.sqrt(2.0)
 
 
-def dijkstra(blocked: np.ndarray, start, goal) -> float:
-    """Return the 8-connected no-corner-cutting optimum, ``inf`` when unreachable."""
+def dijkstra(blocked: np.ndarray, start, goal, connectivity: int = 8) -> float:
+    """
+    Return the optimum over 8 or 16 moves, ``inf`` when unreachable.
+
+    A move is allowed when every cell it touches is free: for 8 moves that is
+    the no-corner-cutting rule, for 16 each knight move's two crossed cells.
+    """
+    from aaco_planner.core.line_of_sight import touched_cells
+
+    reach = 1 if connectivity == 8 else 2
+    moves = [(dr, dc) for dr in range(-reach, reach + 1) for dc in range(-reach, reach + 1)
+             if (dr or dc) and math.gcd(abs(dr), abs(dc)) == 1]
+    assert len(moves) == connectivity
+    touched = {move: touched_cells((0, 0), move) for move in moves}
     height, width = blocked.shape
     dist = {tuple(start): 0.0}
     heap = [(0.0, tuple(start))]
@@ -31,19 +43,16 @@ def dijkstra(blocked: np.ndarray, start, goal) -> float:
         done.add((r, c))
         if (r, c) == tuple(goal):
             return d
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                if not (dr or dc):
-                    continue
-                nr, nc = r + dr, c + dc
-                if not (0 <= nr < height and 0 <= nc < width) or blocked[nr, nc]:
-                    continue
-                if dr and dc and (blocked[r + dr, c] or blocked[r, c + dc]):
-                    continue
-                nd = d + (SQRT2 if dr and dc else 1.0)
-                if nd < dist.get((nr, nc), math.inf):
-                    dist[(nr, nc)] = nd
-                    heapq.heappush(heap, (nd, (nr, nc)))
+        for dr, dc in moves:
+            nr, nc = r + dr, c + dc
+            if not (0 <= nr < height and 0 <= nc < width):
+                continue
+            if any(blocked[r + tr, c + tc] for tr, tc in touched[(dr, dc)]):
+                continue
+            nd = d + math.hypot(dr, dc)
+            if nd < dist.get((nr, nc), math.inf):
+                dist[(nr, nc)] = nd
+                heapq.heappush(heap, (nd, (nr, nc)))
     return math.inf
 
 
@@ -131,8 +140,11 @@ def test_deadline_in_the_past():
     assert length > 119 * 30
 
 
-@pytest.mark.parametrize('seed', range(40))
-def test_optimal_against_dijkstra(seed):
+@pytest.mark.parametrize('seed, connectivity',
+                         [(seed, 8) for seed in range(40)]
+                         + [(100 + seed, 16) for seed in range(15)])
+def test_optimal_against_dijkstra(seed, connectivity):
+    """The cost is optimal; cells are a valid 8-connected path; 16 moves are never worse."""
     rng = np.random.default_rng(seed)
     height, width = rng.integers(2, 20, size=2)
     blocked = rng.random((height, width)) < rng.uniform(0.0, 0.45)
@@ -141,14 +153,21 @@ def test_optimal_against_dijkstra(seed):
         pytest.skip('no free cells')
     for _ in range(6):
         s, g = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2))
-        best = dijkstra(blocked, s, g)
+        best = dijkstra(blocked, s, g, connectivity)
         if math.isinf(best):
+            # 16-connected reachability is 8-connected reachability.
+            assert math.isinf(dijkstra(blocked, s, g))
             with pytest.raises(NoPathError):
-                astar(blocked, s, g)
+                astar(blocked, s, g, connectivity=connectivity)
             continue
-        cells, length = astar(blocked, s, g)
-        assert length == pytest.approx(best, abs=1e-9)
-        assert_valid_path(blocked, cells, s, g, length)
+        cells, cost = astar(blocked, s, g, connectivity=connectivity)
+        assert cost == pytest.approx(best, abs=1e-9)
+        assert_valid_path(blocked, cells, s, g, path_length(cells))
+        if connectivity == 8:
+            assert cost == pytest.approx(path_length(cells), abs=1e-9)
+        else:
+            assert cost <= dijkstra(blocked, s, g) + 1e-9
+            assert cost <= path_length(cells) + 1e-9
 
 
 def test_read_only_input_not_mutated():
@@ -208,63 +227,6 @@ def test_movingai_scenarios(scen):
 # 16-connected guide (ours)
 
 SQRT5 = math.sqrt(5.0)
-
-
-def dijkstra16(blocked: np.ndarray, start, goal) -> float:
-    """Return the 16-move optimum, each move allowed only when every cell it touches is free."""
-    from aaco_planner.core.line_of_sight import touched_cells
-
-    height, width = blocked.shape
-    moves = [(dr, dc) for dr in range(-2, 3) for dc in range(-2, 3)
-             if (dr or dc) and math.gcd(abs(dr), abs(dc)) == 1]
-    assert len(moves) == 16
-    dist = {tuple(start): 0.0}
-    heap = [(0.0, tuple(start))]
-    done = set()
-    while heap:
-        d, (r, c) = heapq.heappop(heap)
-        if (r, c) in done:
-            continue
-        done.add((r, c))
-        if (r, c) == tuple(goal):
-            return d
-        for dr, dc in moves:
-            nr, nc = r + dr, c + dc
-            if not (0 <= nr < height and 0 <= nc < width):
-                continue
-            cells = touched_cells((r, c), (nr, nc))
-            if blocked[cells[:, 0], cells[:, 1]].any():
-                continue
-            nd = d + math.hypot(dr, dc)
-            if nd < dist.get((nr, nc), math.inf):
-                dist[(nr, nc)] = nd
-                heapq.heappush(heap, (nd, (nr, nc)))
-    return math.inf
-
-
-@pytest.mark.parametrize('seed', range(15))
-def test_16_connected_optimal_against_reference(seed):
-    """Cost equals the 16-move optimum; cells are a valid 8-connected path; never worse."""
-    rng = np.random.default_rng(100 + seed)
-    height, width = rng.integers(2, 18, size=2)
-    blocked = rng.random((height, width)) < rng.uniform(0.0, 0.45)
-    free = np.argwhere(~blocked)
-    if len(free) < 2:
-        pytest.skip('no free cells')
-    for _ in range(6):
-        s, g = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2))
-        best = dijkstra16(blocked, s, g)
-        if math.isinf(best):
-            # 16-connected reachability is 8-connected reachability.
-            assert math.isinf(dijkstra(blocked, s, g))
-            with pytest.raises(NoPathError):
-                astar(blocked, s, g, connectivity=16)
-            continue
-        cells, cost = astar(blocked, s, g, connectivity=16)
-        assert cost == pytest.approx(best, abs=1e-9)
-        assert cost <= dijkstra(blocked, s, g) + 1e-9
-        assert_valid_path(blocked, cells, s, g, path_length(cells))
-        assert cost <= path_length(cells) + 1e-9
 
 
 def test_16_connected_open_grid_is_knight_moves():

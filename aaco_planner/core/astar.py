@@ -48,6 +48,15 @@ def path_length(cells: NDArray[np.integer]) -> float:
     return float(np.hypot(*np.diff(cells, axis=0).T).sum())
 
 
+def _poll(expansions: int, deadline: float | None,
+          should_stop: Callable[[], bool] | None) -> None:
+    """Raise when the deadline has passed or a stop was requested."""
+    if deadline is not None and time.perf_counter() > deadline:
+        raise NoPathError(f'A* ran out of time after {expansions} expansions')
+    if should_stop is not None and should_stop():
+        raise PlanningCancelledError(f'A* cancelled after {expansions} expansions')
+
+
 def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int], *,
           deadline: float | None = None,
           should_stop: Callable[[], bool] | None = None,
@@ -144,10 +153,7 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
         open_ok[cur] = False
         expansions += 1
         if not expansions & 4095:
-            if deadline is not None and time.perf_counter() > deadline:
-                raise NoPathError(f'A* ran out of time after {expansions} expansions')
-            if should_stop is not None and should_stop():
-                raise PlanningCancelledError(f'A* cancelled after {expansions} expansions')
+            _poll(expansions, deadline, should_stop)
         g_cur = g_cost[cur]
         g_straight = g_cur + 1.0
         g_diagonal = g_cur + SQRT2
@@ -239,10 +245,7 @@ def _astar16(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int
         open_ok[cur] = False
         expansions += 1
         if not expansions & 4095:
-            if deadline is not None and time.perf_counter() > deadline:
-                raise NoPathError(f'A* ran out of time after {expansions} expansions')
-            if should_stop is not None and should_stop():
-                raise PlanningCancelledError(f'A* cancelled after {expansions} expansions')
+            _poll(expansions, deadline, should_stop)
         g_cur = g_cost[cur]
         for off, cost, cross_a, cross_b in moves:
             nxt = cur + off
