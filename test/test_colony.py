@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from aaco_planner.core.astar import astar, NEIGHBOUR_OFFSETS, STEP_COSTS
+from aaco_planner.core.astar import astar, NEIGHBOUR_OFFSETS, path_length, STEP_COSTS
 from aaco_planner.core.colony import build_graph, heuristic_eta, run_colony, TAU_FLOOR
 from aaco_planner.core.config import PlannerConfig
 
@@ -440,11 +440,6 @@ def test_huge_eta_never_picks_a_forbidden_slot():
     assert graph.node_cells[out.best_nodes].tolist() == [[0, 0], [0, 1], [0, 2]]
 
 
-def _path_length(cells) -> float:
-    step = np.diff(np.asarray(cells, dtype=np.float64), axis=0)
-    return float(np.hypot(step[:, 0], step[:, 1]).sum())
-
-
 @pytest.mark.parametrize('seed', range(4))
 def test_smoothed_deposit_scores_by_the_smoothed_length(seed):
     """deposit_length='smoothed': every kept length is that path's greedy-smoothed length."""
@@ -458,10 +453,10 @@ def test_smoothed_deposit_scores_by_the_smoothed_length(seed):
     assert_valid_outcome(graph, smoothed, (0, 0), goal, scored_raw=False)
     for length, _, nodes in smoothed.candidates:
         path = graph.node_cells[nodes]
-        assert length == pytest.approx(_path_length(smooth_path(blocked, path)), abs=1e-9)
-        assert length <= _path_length(path) + 1e-9
+        assert length == pytest.approx(path_length(smooth_path(blocked, path)), abs=1e-9)
+        assert length <= path_length(path) + 1e-9
     for length, _, nodes in raw.candidates:
-        assert length == pytest.approx(_path_length(graph.node_cells[nodes]), abs=1e-9)
+        assert length == pytest.approx(path_length(graph.node_cells[nodes]), abs=1e-9)
     assert smoothed.best_length == smoothed.candidates[0][0]
     # Same seed, same first moves: the first iteration's best can only score lower.
     assert smoothed.history[0] <= raw.history[0] + 1e-9

@@ -32,7 +32,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from .astar import NEIGHBOUR_OFFSETS, STEP_COSTS
+from .astar import NEIGHBOUR_OFFSETS, path_length, STEP_COSTS
 from .config import PlannerConfig
 from .errors import PlanningCancelledError
 from .smoothing import smooth_paths
@@ -431,8 +431,7 @@ def _smoothed_lengths(graph: ColonyGraph, blocked: NDArray[np.bool_], g_node: in
         smoothed = smooth_paths(blocked, list(todo.values()), config.smoothing,
                                 config.los_sample_step, 'greedy')
         for key, points in zip(todo, smoothed):
-            step = np.diff(points.astype(np.float64), axis=0)
-            cache[key] = float(np.hypot(step[:, 0], step[:, 1]).sum())
+            cache[key] = path_length(points)
     out = length.copy()
     out[ants] = [cache[key] for key in keys]
     return out
