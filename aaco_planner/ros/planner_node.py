@@ -510,9 +510,8 @@ class AacoPlannerNode(Node):
             'request': source,
             'algorithm': settings.config.algorithm,
             'planning_time_s': f'{outcome.time_s:.6f}',
-            'time_astar_s': f'{result.time_astar_s:.6f}' if result is not None else '0',
-            'time_colony_s': f'{result.time_colony_s:.6f}' if result is not None else '0',
-            'time_smoothing_s': f'{result.time_smoothing_s:.6f}' if result is not None else '0',
+            **{name: f'{getattr(result, name):.6f}' if result is not None else '0'
+               for name in ('time_astar_s', 'time_colony_s', 'time_smoothing_s')},
             'length_m': f'{outcome.length_m:.6f}',
             'poses': str(len(outcome.path.poses)),
             'iterations': str(iterations),
