@@ -101,28 +101,11 @@ def test_new_map_during_plan(tmp_path):
         assert 'Traceback' not in sess.node.log()
 
 
-def test_sigterm_during_budgeted_plan_exits_cleanly(tmp_path):
-    budget = 3.0
-    sess = Session(tmp_path / 'planner.log', {**SLOW, 'max_planning_time': budget})
-    try:
-        sess.ros.publish_and_wait_inflated(occupancy_msg(open_map(), RES))
-        sess.ros.make_plan_async(pose(*START), pose(*GOAL))
-        time.sleep(1.0)
-        sent = time.monotonic()
-        sess.node.proc.send_signal(signal.SIGTERM)
-        code = sess.node.proc.wait(timeout=budget + 10.0)
-        elapsed = time.monotonic() - sent
-    finally:
-        sess.close()
-    log = sess.node.log()
-    assert code == 0, log
-    assert 'Traceback' not in log
-    assert elapsed < budget + 5.0
-
-
-def _sigterm_during_unbounded_plan(tmp_path) -> tuple[int | None, float, str]:
+def _sigterm_during_plan(tmp_path, params: dict,
+                         exit_wait_s: float) -> tuple[int | None, float, str]:
+    """Start a plan, SIGTERM the node after 1 s; return (exit code or None, seconds, log)."""
     tmp_path.mkdir(parents=True, exist_ok=True)
-    sess = Session(tmp_path / 'planner.log', {**SLOW, 'max_iterations': 3000})
+    sess = Session(tmp_path / 'planner.log', params)
     try:
         sess.ros.publish_and_wait_inflated(occupancy_msg(open_map(), RES))
         sess.ros.make_plan_async(pose(*START), pose(*GOAL))
@@ -130,13 +113,27 @@ def _sigterm_during_unbounded_plan(tmp_path) -> tuple[int | None, float, str]:
         sent = time.monotonic()
         sess.node.proc.send_signal(signal.SIGTERM)
         try:
-            code = sess.node.proc.wait(timeout=5.0)
+            code = sess.node.proc.wait(timeout=exit_wait_s)
         except subprocess.TimeoutExpired:
             code = None
         elapsed = time.monotonic() - sent
     finally:
-        sess.close()  # waits for the plan (3000 iterations, ~8 s) or kills
+        sess.close()  # waits for a still running plan, or kills
     return code, elapsed, sess.node.log()
+
+
+def test_sigterm_during_budgeted_plan_exits_cleanly(tmp_path):
+    budget = 3.0
+    code, elapsed, log = _sigterm_during_plan(
+        tmp_path, {**SLOW, 'max_planning_time': budget}, budget + 10.0)
+    assert code == 0, log
+    assert 'Traceback' not in log
+    assert elapsed < budget + 5.0
+
+
+def _sigterm_during_unbounded_plan(tmp_path) -> tuple[int | None, float, str]:
+    # 3000 iterations take ~8 s: only a prompt stop ends the node within the 5 s wait.
+    return _sigterm_during_plan(tmp_path, {**SLOW, 'max_iterations': 3000}, 5.0)
 
 
 def test_sigterm_during_unbounded_plan_exits_promptly(tmp_path):
