@@ -58,6 +58,8 @@ BAD_STARTUP = [
     ('tau_astar:=1.0', 'tau_astar', ['tau_base']),
     ('stagnation_limit:=200', 'stagnation_limit', ['max_iterations']),
     ('downsample_factor:=2', 'downsample_factor', ['odd']),
+    ('astar_connectivity:=12', 'astar_connectivity', ['must be 8 or 16']),
+    ('deposit_length:=best', 'deposit_length', ['not one of raw, smoothed']),
     ('max_map_cells:=0', 'max_map_cells', []),
     ('robot_radius:=-0.5', 'robot_radius', []),
     ("map_topic:=''", 'map_topic', ['must not be empty']),
@@ -167,7 +169,8 @@ def _declared_type(name: str):
 
 WATCHED = ['alpha', 'beta', 'q', 'ant_count', 'max_iterations', 'stagnation_limit', 'tau_base',
            'tau_astar', 'downsample_factor', 'algorithm', 'smoothing', 'robot_radius',
-           'occupied_threshold', 'goal_tolerance', 'map_topic', 'max_planning_time']
+           'occupied_threshold', 'goal_tolerance', 'map_topic', 'max_planning_time',
+           'astar_connectivity', 'deposit_length']
 
 # parameter, type, value, words the reason must contain (besides the name)
 BAD_RUNTIME = [
@@ -186,6 +189,9 @@ BAD_RUNTIME = [
     ('stagnation_limit', T.INTEGER, 200, ['max_iterations']),
     ('max_iterations', T.INTEGER, 2, ['stagnation_limit']),
     ('downsample_factor', T.INTEGER, 4, ['odd']),
+    ('astar_connectivity', T.INTEGER, 12, ['must be 8 or 16']),
+    ('astar_connectivity', T.DOUBLE, 16.0, []),
+    ('deposit_length', T.STRING, 'best', ['raw, smoothed']),
     ('robot_radius', T.DOUBLE, -0.1, []),
     ('occupied_threshold', T.INTEGER, 0, []),
     ('goal_tolerance', T.DOUBLE, math.inf, []),
