@@ -18,6 +18,7 @@ __all__ = [
     'GoalOccupiedError',
     'NoPathError',
     'PlanningCancelledError',
+    'PlanningTimeoutError',
 ]
 
 
@@ -73,3 +74,9 @@ class PlanningCancelledError(PlanningError):
     """The caller's ``should_stop`` asked the plan to stop (e.g. the node is shutting down)."""
 
     code = 'cancelled'
+
+
+class PlanningTimeoutError(PlanningError):
+    """``max_planning_time_s`` ran out before any collision-free path was found."""
+
+    code = 'timeout'

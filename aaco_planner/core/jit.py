@@ -1,0 +1,116 @@
+"""
+Compiled kernels: one decorator for all of them, a cache a user can write, warm-up.
+
+Every kernel of the core is a numba ``njit`` function made with :func:`kernel`:
+``nogil=True`` (two plans run truly in parallel on two threads) and cached on
+disk, so a process pays the 8-10 s compile once per machine and afterwards
+only loads the machine code (about half a second).
+
+The cache lives in ``NUMBA_CACHE_DIR`` when that is set, else in
+``$XDG_CACHE_HOME/aaco_planner/numba`` (``~/.cache/...``).  When no writable
+folder can be had, kernels are compiled without a cache and a warning says
+so: an unwritable cache never breaks an import.
+
+Compilation is lazy; :func:`warm_up` compiles (or loads) every registered
+kernel by running it on a tiny input, so that the node and the CLI pay it at
+start-up and never inside a plan request.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import threading
+import time
+from typing import Callable
+import warnings
+
+__all__ = ['CACHE_DIR', 'kernel', 'register_warm_up', 'warm_up', 'is_warm']
+
+
+def _writable_cache_dir() -> str | None:
+    """Return a cache folder this user can write, creating it; None when there is none."""
+    explicit = os.environ.get('NUMBA_CACHE_DIR')
+    if explicit:
+        candidate = explicit
+    else:
+        base = os.environ.get('XDG_CACHE_HOME') or os.path.join(
+            os.path.expanduser('~'), '.cache')
+        candidate = os.path.join(base, 'aaco_planner', 'numba')
+    try:
+        os.makedirs(candidate, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=candidate, prefix='.write-test-'):
+            pass
+    except OSError as exc:
+        warnings.warn(f'aaco_planner: kernel cache folder {candidate!r} is not writable '
+                      f'({exc}); kernels are compiled at every start (about 10 s)',
+                      RuntimeWarning, stacklevel=2)
+        return None
+    return candidate
+
+
+#: The folder of the on-disk kernel cache, or None when kernels are not cached.
+CACHE_DIR = _writable_cache_dir()
+if CACHE_DIR is not None:
+    os.environ['NUMBA_CACHE_DIR'] = CACHE_DIR
+
+import numba  # noqa: E402 - must see NUMBA_CACHE_DIR first
+from numba.core import config as _numba_config  # noqa: E402
+
+if CACHE_DIR is not None:
+    # numba reads the variable at its import, which may have happened before ours.
+    _numba_config.CACHE_DIR = CACHE_DIR
+
+_WARM_UPS: list[Callable[[], object]] = []
+_warm_lock = threading.Lock()
+_warm = False
+
+
+def kernel(function=None, **options):
+    """
+    Compile ``function`` with numba: ``nopython``, ``nogil`` and cached when possible.
+
+    Use as ``@kernel`` or ``@kernel(fastmath=False, ...)``; extra options go to
+    ``numba.njit``.
+    """
+    def decorate(fn):
+        settings = {'nogil': True, 'cache': CACHE_DIR is not None, 'error_model': 'numpy'}
+        settings.update(options)
+        try:
+            return numba.njit(**settings)(fn)
+        except RuntimeError as exc:  # e.g. "cannot cache function ...: no locator available"
+            if not settings.get('cache'):
+                raise
+            warnings.warn(f'aaco_planner: kernel {fn.__name__} is not cached ({exc})',
+                          RuntimeWarning, stacklevel=2)
+            settings['cache'] = False
+            return numba.njit(**settings)(fn)
+    return decorate(function) if function is not None else decorate
+
+
+def register_warm_up(function: Callable[[], object]) -> Callable[[], object]:
+    """Register a no-argument callable that runs some kernels on a tiny input."""
+    _WARM_UPS.append(function)
+    return function
+
+
+def warm_up() -> float:
+    """
+    Compile or load every registered kernel; return the seconds it took.
+
+    Safe to call from several threads and more than once (later calls return
+    at once).  Importing the core's planner registers every kernel it uses.
+    """
+    global _warm
+    started = time.perf_counter()
+    with _warm_lock:
+        if not _warm:
+            for function in list(_WARM_UPS):
+                function()
+            _warm = True
+    return time.perf_counter() - started
+
+
+def is_warm() -> bool:
+    """Tell whether :func:`warm_up` has run to the end in this process."""
+    return _warm
