@@ -1,142 +1,358 @@
 """
 The ant colony engine: traditional ACO and A*-ACO with one switch per improvement.
 
-All ants of an iteration advance together, one vectorised numpy step for the
-whole colony.  Per-plan tables (each node's neighbours sorted by distance to
-the goal, ``eta**beta``) are computed once per plan.
+The ants walk in a compiled kernel (numba, no GIL) on the padded planning
+grid itself: moves are found on the fly (8 neighbours, no corner cutting),
+so no node graph is built per plan.  The cells the colony may use (its
+*region*: free cells, reachable ones when the cost-to-go field is known,
+within the corridor when one is set) get a compact index; pheromone lives on
+their 8 outgoing moves in float32 and evaporates lazily (one scale factor, so
+an iteration costs what its ants walk, not what the map holds).
 
 Notes
 -----
-The rules are those of the specification (``ALGORITHM.md``) of the paper
-"An A*-Guided Improved Ant Colony Optimization Algorithm for Mobile Robot Path
-Planning".  For ant ``k`` at node ``i`` the next node
-``j`` is drawn from its allowed set (passable, not yet visited, and with
-pruning only the ``K`` allowed neighbours nearest the goal ``E``) with
-probability proportional to ``tau_ij**alpha * eta_j**beta``.  Pheromone
-lives on directed edges, 8 per node; after every iteration
-``tau <- (1 - rho) tau + sum_k Q / L_k`` over the edges each arrived ant used,
-plus ``e Q / L_best`` on the edges of the best path so far (elite).
-An ant with no allowed move, or still walking after ``H * W`` steps, is dead
-and deposits nothing.  Pheromone is kept above ``TAU_FLOOR`` so that long
-runs with strong evaporation cannot underflow to zero (ours).
-
+The rules are those of the specification (``docs/ALGORITHM.md``).  For ant k
+at node i the next node j is drawn from its allowed set (passable, in the
+region, not yet visited, and with pruning only the K allowed moves with the
+best pruning key, see :mod:`aaco_planner.core.heuristics`) with probability
+proportional to ``tau_ij**alpha * eta**beta``.  After every iteration
+``tau <- (1 - rho) tau + sum_k Q / L_k`` over the moves each arrived ant used,
+plus ``e Q / L_best`` on the moves of the best path so far (elite).  An ant
+with no allowed move is dead and deposits nothing; a walk cannot be longer
+than the region, since visited cells are tabu.  Pheromone is read as at least
+``TAU_FLOOR`` so that strong evaporation cannot underflow it to zero (ours).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-import time
 from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .astar import NEIGHBOUR_OFFSETS, path_length, STEP_COSTS
 from .config import PlannerConfig
 from .errors import PlanningCancelledError
+from .heuristics import HEURISTIC_REGISTRY
+from .jit import kernel, register_warm_up
+from .astar import path_length
 from .smoothing import smooth_paths
+from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
-__all__ = ['ColonyGraph', 'ColonyOutcome', 'build_graph', 'heuristic_eta', 'heuristic_log_eta',
-           'run_colony',
-           'TAU_FLOOR']
+__all__ = ['ColonyOutcome', 'ColonyRegion', 'make_region', 'run_colony', 'TAU_FLOOR']
 
-#: Smallest pheromone value kept on an edge (numerical guard, ours).
+#: Smallest pheromone value an ant sees on a move (numerical guard, ours).
 TAU_FLOOR = 1e-150
 # An improvement smaller than this does not reset the stagnation counter [cells].
 _IMPROVEMENT_EPS = 1e-9
+# Lazy evaporation: the stored pheromone is rescaled when its factor falls below this.
+_RESCALE_BELOW = 1e-15
+
+_DR = np.array([-1, 1, 0, 0, -1, -1, 1, 1], dtype=np.int64)
+_DC = np.array([0, 0, -1, 1, -1, 1, -1, 1], dtype=np.int64)
+_STEP = np.array([1.0] * 4 + [math.sqrt(2.0)] * 4)
 
 
 @dataclass(frozen=True, eq=False)
-class ColonyGraph:
+class ColonyRegion:
     """
-    The free cells of a grid as nodes with their 8-neighbour table.
+    The cells the colony may use, on the grid padded by one blocked cell.
 
     Attributes
     ----------
     shape : tuple of int
-        ``(H, W)`` of the grid.
-    node_cells : ndarray of intp, shape (N, 2)
-        ``(row, col)`` of each node.
-    node_of : ndarray of int32, shape (H * W,)
-        Node index of each flat cell, -1 where the cell is not a node.
-    neighbours : ndarray of int32, shape (N, 8)
-        Node index reached by each move of :data:`NEIGHBOUR_OFFSETS`, -1
-        where the move is not passable (blocked, off the map, outside the node
-        set, or a diagonal that would cut a corner).
+        ``(H, W)`` of the planning grid.
+    free : ndarray of uint8, shape ((H + 2) * (W + 2),)
+        1 where the padded cell is free (the corner-cutting rule reads it).
+    region_of : ndarray of int32, same shape
+        Compact index of each padded cell in the region, -1 outside.
+    cells : ndarray of int64, shape (N,)
+        Padded flat index of each region cell.
 
     """
 
     shape: tuple[int, int]
-    node_cells: NDArray[np.intp]
-    node_of: NDArray[np.int32]
-    neighbours: NDArray[np.int32]
+    free: NDArray[np.uint8]
+    region_of: NDArray[np.int32]
+    cells: NDArray[np.int64]
 
-    def node(self, cell: tuple[int, int]) -> int:
-        """Return the node index of ``(row, col)``, -1 if it is not a node."""
-        return int(self.node_of[cell[0] * self.shape[1] + cell[1]])
+    @property
+    def stride(self) -> int:
+        """Row stride of the padded grid [cells]."""
+        return self.shape[1] + 2
+
+    def flat(self, cell: tuple[int, int]) -> int:
+        """Return the padded flat index of ``(row, col)``."""
+        return (int(cell[0]) + 1) * self.stride + int(cell[1]) + 1
+
+    def to_cells(self, flat: NDArray[np.integer]) -> NDArray[np.intp]:
+        """Convert padded flat indices to ``(row, col)`` cells."""
+        rows, cols = np.divmod(np.asarray(flat, dtype=np.intp), self.stride)
+        return np.stack([rows - 1, cols - 1], axis=1)
 
 
-def build_graph(blocked: NDArray[np.bool_],
-                node_mask: NDArray[np.bool_] | None = None) -> ColonyGraph:
+@kernel
+def _index_region(free, mask, region_of):
+    count = 0
+    for i in range(free.size):
+        if free[i] and mask[i]:
+            region_of[i] = count
+            count += 1
+        else:
+            region_of[i] = -1
+    cells = np.empty(count, dtype=np.int64)
+    for i in range(free.size):
+        if region_of[i] >= 0:
+            cells[region_of[i]] = i
+    return cells
+
+
+def make_region(blocked: NDArray[np.bool_], mask: NDArray[np.bool_] | None = None,
+                free_padded: NDArray[np.uint8] | None = None) -> ColonyRegion:
     """
-    Build the node graph of the free cells (within ``node_mask`` if given).
+    Index the free cells of ``blocked`` (within ``mask`` if given) as the colony's region.
 
-    Corner cutting is judged on ``blocked`` alone: a diagonal move between two
-    nodes needs both side cells free, whether or not they are nodes.
+    ``free_padded`` is the padded free mask of ``blocked`` when the caller
+    keeps one per map (it is then not rebuilt).
     """
     blocked = np.asarray(blocked, dtype=bool)
     height, width = blocked.shape
-    free = ~blocked
-    nodes = free if node_mask is None else free & np.asarray(node_mask, dtype=bool)
-    padded_nodes = np.zeros((height + 2, width + 2), dtype=bool)
-    padded_nodes[1:-1, 1:-1] = nodes
-    padded_free = np.zeros((height + 2, width + 2), dtype=bool)
-    padded_free[1:-1, 1:-1] = free
-    flat_nodes = np.flatnonzero(nodes)
-    node_of = np.full(height * width, -1, dtype=np.int32)
-    node_of[flat_nodes] = np.arange(len(flat_nodes), dtype=np.int32)
-    rows, cols = np.divmod(flat_nodes, width)
-    neighbours = np.full((len(flat_nodes), 8), -1, dtype=np.int32)
-    for d, (dr, dc) in enumerate(NEIGHBOUR_OFFSETS):
-        nr, nc = rows + dr, cols + dc
-        ok = padded_nodes[nr + 1, nc + 1]
-        if dr and dc:
-            ok &= padded_free[rows + dr + 1, cols + 1] & padded_free[rows + 1, cols + dc + 1]
-        target = np.where(ok, np.clip(nr, 0, height - 1) * width + np.clip(nc, 0, width - 1), 0)
-        neighbours[:, d] = np.where(ok, node_of[target], -1)
-    node_cells = np.stack([rows, cols], axis=1).astype(np.intp)
-    return ColonyGraph((height, width), node_cells, node_of, neighbours)
+    if free_padded is None:
+        free_padded = padded_free(blocked)
+    if mask is None:
+        mask_padded = free_padded
+    else:
+        mask_padded = np.zeros((height + 2, width + 2), dtype=np.uint8)
+        mask_padded[1:-1, 1:-1] = np.asarray(mask, dtype=bool)
+        mask_padded = mask_padded.reshape(-1)
+    region_of = np.empty(free_padded.size, dtype=np.int32)
+    cells = _index_region(free_padded, mask_padded, region_of)
+    return ColonyRegion((height, width), free_padded, region_of, cells)
 
 
-def heuristic_log_eta(node_cells: NDArray[np.intp], start: tuple[int, int],
-                      goal: tuple[int, int], config: PlannerConfig) -> NDArray[np.float64]:
-    """
-    Return ``log(eta_j)`` of every node for ``config.heuristic``.
-
-    ``goal``: ``1 / d(j, E)``, with the goal itself taken as half a cell away
-    (ours: ``1 / 0`` has no value).  ``bidirectional``:
-    ``1 / (d(S, j) + d(j, E))``.  ``bidirectional_enhanced``:
-    ``1 / (w_start d(S, j) + w_goal d(j, E) + epsilon)**gamma``, with the base
-    kept above 1e-9 cells for the same reason.  Distances are Euclidean [cells].
-    Logarithms, because ``eta**beta`` can overflow or underflow float64 within
-    the allowed parameter ranges while the ratios that decide a move cannot.
-    """
-    cells = node_cells.astype(np.float64)
-    d_goal = np.hypot(cells[:, 0] - goal[0], cells[:, 1] - goal[1])
-    d_start = np.hypot(cells[:, 0] - start[0], cells[:, 1] - start[1])
-    if config.heuristic == 'goal':
-        return -np.log(np.maximum(d_goal, 0.5))
-    if config.heuristic == 'bidirectional':
-        return -np.log(np.maximum(d_start + d_goal, 0.5))
-    base = config.w_start * d_start + config.w_goal * d_goal + config.heuristic_epsilon
-    return -config.gamma * np.log(np.maximum(base, 1e-9))
+def padded_free(blocked: NDArray[np.bool_]) -> NDArray[np.uint8]:
+    """Return the flat free mask of ``blocked`` padded by one blocked cell all round."""
+    blocked = np.asarray(blocked, dtype=bool)
+    out = np.zeros((blocked.shape[0] + 2, blocked.shape[1] + 2), dtype=np.uint8)
+    out[1:-1, 1:-1] = ~blocked
+    return out.reshape(-1)
 
 
-def heuristic_eta(node_cells: NDArray[np.intp], start: tuple[int, int], goal: tuple[int, int],
-                  config: PlannerConfig) -> NDArray[np.float64]:
-    """Return the heuristic ``eta_j`` of every node; see :func:`heuristic_log_eta`."""
-    return np.exp(heuristic_log_eta(node_cells, start, goal, config))
+@kernel
+def _node_log_eta(code, r, c, sr, sc, gr, gc, w_start, w_goal, epsilon, gamma):
+    d_goal = math.hypot(r - gr, c - gc)
+    if code == 0:
+        return -math.log(max(d_goal, 0.5))
+    d_start = math.hypot(r - sr, c - sc)
+    if code == 1:
+        return -math.log(max(d_start + d_goal, 0.5))
+    return -gamma * math.log(max(w_start * d_start + w_goal * d_goal + epsilon, 1e-9))
+
+
+@kernel
+def _next_random(state):
+    # xorshift64*: one state per ant, seeded from the plan's numpy Generator.
+    x = state[0]
+    x ^= x >> np.uint64(12)
+    x ^= x << np.uint64(25)
+    x ^= x >> np.uint64(27)
+    state[0] = x
+    return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@kernel
+def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_code, alpha, beta,
+               w_start, w_goal, epsilon, gamma, prune_k, start, goal, seeds, stamp,
+               stamp_base, flag, dr, dc, step):
+    """Walk every ant of one iteration; return the arrived ants' paths and the stop state."""
+    stride = width + 2
+    n_ants = seeds.size
+    offsets8 = np.empty(8, dtype=np.int64)
+    side_a = np.zeros(8, dtype=np.int64)
+    side_b = np.zeros(8, dtype=np.int64)
+    for m in range(8):
+        offsets8[m] = dr[m] * stride + dc[m]
+        if m >= 4:
+            side_a[m] = dr[m] * stride
+            side_b[m] = dc[m]
+    sr, sc = start // stride, start % stride
+    gr, gc = goal // stride, goal % stride
+    path = np.empty(n_region + 1, dtype=np.int64)
+    slots = np.empty(n_region + 1, dtype=np.int8)
+    cap = 1024
+    out_cells = np.empty(cap, dtype=np.int64)
+    out_slots = np.empty(cap, dtype=np.int8)
+    out_offsets = np.zeros(n_ants + 1, dtype=np.int64)
+    out_lengths = np.empty(n_ants, dtype=np.float64)
+    out_ant = np.empty(n_ants, dtype=np.int64)
+    cand_slot = np.empty(8, dtype=np.int64)
+    cand_key = np.empty(8, dtype=np.float64)
+    cand_w = np.empty(8, dtype=np.float64)
+    state = np.empty(1, dtype=np.uint64)
+    n_out = 0
+    used = 0
+    walked = 0
+    status = 0
+    steps_total = 0
+    for a in range(n_ants):
+        if flag[0] != 0:
+            status = flag[0]
+            break
+        walked += 1
+        state[0] = seeds[a]
+        mark = stamp_base + a
+        cur = start
+        r, c = sr, sc
+        d_cur = 0.0
+        if heur_code == 3:
+            d_cur = field[(r - 1) * width + (c - 1)]
+        stamp[region_of[cur]] = mark
+        path[0] = cur
+        n = 0
+        length = 0.0
+        arrived = False
+        while True:
+            if cur == goal:
+                arrived = True
+                break
+            base = region_of[cur] * 8
+            nc = 0
+            for m in range(8):
+                nb = cur + offsets8[m]
+                if free[nb] == 0:
+                    continue
+                if m >= 4 and (free[cur + side_a[m]] == 0 or free[cur + side_b[m]] == 0):
+                    continue
+                rg = region_of[nb]
+                if rg < 0 or stamp[rg] == mark:
+                    continue
+                nr = r + dr[m]
+                ncol = c + dc[m]
+                if heur_code == 3:
+                    d_nb = field[(nr - 1) * width + (ncol - 1)]
+                    if not d_nb < np.inf:
+                        continue
+                    detour = step[m] + d_nb - d_cur
+                    if detour < 0.0:
+                        detour = 0.0
+                    key = detour
+                    log_eta_b = -beta * math.log1p(detour)
+                else:
+                    key = math.hypot(nr - gr, ncol - gc)
+                    log_eta_b = beta * _node_log_eta(heur_code, nr, ncol, sr, sc, gr, gc,
+                                                     w_start, w_goal, epsilon, gamma)
+                t = tau[base + m] * tau_scale
+                if t < 1e-150:
+                    t = 1e-150
+                # Insertion by pruning key (stable in move order), so the first K are kept.
+                j = nc
+                while j > 0 and cand_key[j - 1] > key:
+                    cand_slot[j] = cand_slot[j - 1]
+                    cand_key[j] = cand_key[j - 1]
+                    cand_w[j] = cand_w[j - 1]
+                    j -= 1
+                cand_slot[j] = m
+                cand_key[j] = key
+                cand_w[j] = alpha * math.log(t) + log_eta_b
+                nc += 1
+            if nc == 0:
+                break
+            k = nc if nc < prune_k else prune_k
+            top = cand_w[0]
+            for j in range(1, k):
+                if cand_w[j] > top:
+                    top = cand_w[j]
+            total = 0.0
+            for j in range(k):
+                cand_w[j] = math.exp(cand_w[j] - top)
+                total += cand_w[j]
+            u = _next_random(state) * total
+            pick = k - 1
+            acc = 0.0
+            for j in range(k):
+                acc += cand_w[j]
+                if u < acc:
+                    pick = j
+                    break
+            m = cand_slot[pick]
+            slots[n] = m
+            cur = cur + offsets8[m]
+            r += dr[m]
+            c += dc[m]
+            if heur_code == 3:
+                d_cur = field[(r - 1) * width + (c - 1)]
+            length += step[m]
+            n += 1
+            path[n] = cur
+            stamp[region_of[cur]] = mark
+            if not n & 1023 and flag[0] != 0:
+                break
+        steps_total += n
+        if arrived:
+            need = used + n + 1
+            if need > cap:
+                while cap < need:
+                    cap *= 2
+                grown = np.empty(cap, dtype=np.int64)
+                grown[:used] = out_cells[:used]
+                out_cells = grown
+                grown_s = np.empty(cap, dtype=np.int8)
+                grown_s[:used] = out_slots[:used]
+                out_slots = grown_s
+            for s in range(n + 1):
+                out_cells[used + s] = path[s]
+                out_slots[used + s] = slots[s] if s < n else -1
+            used += n + 1
+            out_lengths[n_out] = length
+            out_ant[n_out] = a
+            n_out += 1
+            out_offsets[n_out] = used
+        if flag[0] != 0:
+            status = flag[0]
+            break
+    return (out_cells[:used], out_slots[:used], out_offsets[:n_out + 1],
+            out_lengths[:n_out], out_ant[:n_out], walked, status, steps_total)
+
+
+@kernel
+def _deposit(tau, region_of, cells, slots, offsets, which, amounts):
+    for p in range(which.size):
+        k = which[p]
+        amount = amounts[p]
+        for s in range(offsets[k], offsets[k + 1] - 1):
+            tau[region_of[cells[s]] * 8 + slots[s]] += amount
+
+
+@kernel
+def _seed_path(tau, region_of, cells, slots, value):
+    for s in range(cells.size - 1):
+        tau[region_of[cells[s]] * 8 + slots[s]] = value
+
+
+@kernel
+def _cells_to_moves(flat, width, dr, dc):
+    """Padded flat path (8-connected) -> move slot per step (-1 where not a move)."""
+    stride = width + 2
+    slots = np.full(flat.size, -1, dtype=np.int8)
+    for s in range(flat.size - 1):
+        d = flat[s + 1] - flat[s]
+        for m in range(8):
+            if dr[m] * stride + dc[m] == d:
+                slots[s] = m
+                break
+    return slots
+
+
+@kernel
+def _pheromone_map(tau, cells, scale, out):
+    for i in range(cells.size):
+        best = 0.0
+        for m in range(8):
+            v = tau[i * 8 + m] * scale
+            if v > best:
+                best = v
+        out[cells[i]] = best
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,292 +362,243 @@ class ColonyOutcome:
 
     Attributes
     ----------
-    best_nodes : ndarray of int32 or None
-        Node sequence of the shortest path found, start to goal.
+    best_cells : ndarray of intp or None
+        ``(row, col)`` path of the best scored ant, start to goal.
     best_length : float
-        Its length [cells] as scored (raw, or smoothed with
+        Its score [cells] (raw length, or smoothed with
         ``deposit_length='smoothed'``); ``inf`` when no ant arrived.
     best_iteration : int
         Iteration (1-based) at which it was first found; 0 if never.
     candidates : list of (float, int, ndarray)
-        Distinct iteration-best paths as ``(length, iteration, nodes)``,
-        shortest first.
+        Distinct iteration-best paths as ``(score, iteration, cells)``, best first.
     history : ndarray of float64
-        Best length so far after each iteration.
-    dead_ants : int
-        Ants that did not reach the goal, over all iterations.
+        Best score so far after each iteration.
+    ants_total, ants_arrived : int
+        Ants that walked, and those that reached the goal, over all iterations.
     iterations_run : int
         Iterations executed.
     timed_out : bool
-        The deadline stopped the run.
+        The time budget stopped the run.
     stop_reason : str
         Why the run stopped.
-    pheromone : ndarray of float64, shape (N,)
-        Largest outgoing pheromone of each node at the end.
+    pheromone : ndarray of float32, shape (H, W)
+        Largest outgoing pheromone of each region cell at the end (0 elsewhere).
 
     """
 
-    best_nodes: NDArray[np.int32] | None
+    best_cells: NDArray[np.intp] | None
     best_length: float
     best_iteration: int
     candidates: list
     history: NDArray[np.float64]
-    dead_ants: int
+    ants_total: int
+    ants_arrived: int
     iterations_run: int
     timed_out: bool
     stop_reason: str
-    pheromone: NDArray[np.float64]
+    pheromone: NDArray[np.float32]
+
+    @property
+    def dead_ants(self) -> int:
+        """Ants that did not reach the goal."""
+        return self.ants_total - self.ants_arrived
 
 
-def run_colony(graph: ColonyGraph, start: tuple[int, int], goal: tuple[int, int],
+def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int],
                config: PlannerConfig, rng: np.random.Generator, *,
-               astar_cells: NDArray[np.intp] | None = None,
-               deadline: float | None = None, max_candidates: int = 8,
+               region: ColonyRegion | None = None,
+               field: NDArray[np.float64] | None = None,
+               guide_cells: NDArray[np.intp] | None = None,
+               stop: StopSignal | None = None, max_candidates: int = 8,
                should_stop: Callable[[], bool] | None = None) -> ColonyOutcome:
     """
-    Run the colony from ``start`` to ``goal`` (``(row, col)`` nodes of ``graph``).
+    Run the colony from ``start`` to ``goal`` (``(row, col)`` cells of the region).
 
     Parameters
     ----------
-    graph : ColonyGraph
-        Nodes and moves.
+    blocked : ndarray of bool, shape (H, W)
+        The planning grid.
     start, goal : tuple of int
-        Cells; both must be nodes.
+        Cells; both must lie in the region.
     config : PlannerConfig
-        Colony parameters and improvement switches.
+        Colony parameters and improvement switches (use the effective
+        configuration: :func:`aaco_planner.core.planner.effective_config`).
     rng : numpy.random.Generator
         The only source of randomness.
-    astar_cells : ndarray, optional
-        The A* path; with ``config.astar_init`` its edges start at
-        ``tau_astar`` instead of ``tau_base``.
-    deadline : float, optional
-        ``time.perf_counter()`` value after which the run stops with the best
-        path so far.
+    region : ColonyRegion, optional
+        The cells the colony may use; default all free cells of ``blocked``.
+    field : ndarray of float64, shape (H, W), optional
+        The exact cost-to-go to ``goal``; required by the ``detour`` heuristic.
+    guide_cells : ndarray, optional
+        The guide (A*) path, 8-connected; with ``config.astar_init`` its moves
+        start at ``tau_astar`` instead of ``tau_base``.
+    stop : StopSignal, optional
+        Polled by the walk; cancellation raises :class:`PlanningCancelledError`,
+        the time budget ends the run with the best paths so far.
     max_candidates : int
         How many distinct iteration-best paths to keep for smoothing.
     should_stop : callable, optional
-        Polled every iteration and every 8 steps; True stops the run with
-        :class:`PlanningCancelledError`.
+        For callers without a StopSignal (one is made for the run).
 
     """
-    s_node, g_node = graph.node(start), graph.node(goal)
-    # Scored by smoothed length: the smoothing sees only the colony's nodes
-    # (a corridor's outside counts as blocked), which can only lengthen a score.
+    if stop is None:
+        with StopSignal(should_stop) as own:
+            return run_colony(blocked, start, goal, config, rng, region=region, field=field,
+                              guide_cells=guide_cells, stop=own,
+                              max_candidates=max_candidates)
+    blocked = np.asarray(blocked, dtype=bool)
+    height, width = blocked.shape
+    heuristic = HEURISTIC_REGISTRY[config.heuristic]
+    if heuristic.needs_field and field is None:
+        raise ValueError(f'heuristic {config.heuristic!r} needs the cost-to-go field')
+    if region is None:
+        region = make_region(blocked)
+    s_flat, g_flat = region.flat(start), region.flat(goal)
+    if region.region_of[s_flat] < 0 or region.region_of[g_flat] < 0:
+        raise ValueError(f'start {start} and goal {goal} must lie in the colony region')
+    n_region = len(region.cells)
+    field_flat = (np.ascontiguousarray(field, dtype=np.float64).reshape(-1)
+                  if field is not None else np.zeros(1))
+    tau = np.full(n_region * 8, config.tau_base, dtype=np.float32)
+    scale = 1.0
+    if config.astar_init and guide_cells is not None and len(guide_cells) > 1:
+        flat = _flat_path(region, guide_cells)
+        if flat is not None and np.all(region.region_of[flat] >= 0):
+            _seed_path(tau, region.region_of, flat,
+                       _cells_to_moves(flat, width, _DR, _DC), np.float32(config.tau_astar))
+    prune_k = config.pruning_k if config.pruning_k < 8 else 8
+    stamp = np.full(n_region, -1, dtype=np.int32)
+    stamp_base = 0
     score_smoothed = config.deposit_length == 'smoothed' and config.smoothing != 'none'
-    score_blocked = (graph.node_of < 0).reshape(graph.shape) if score_smoothed else None
     score_cache: dict[bytes, float] = {}
-    if s_node < 0 or g_node < 0:
-        raise ValueError(f'start {start} and goal {goal} must be nodes of the graph')
-    n_nodes = len(graph.node_cells)
-    ants = config.ant_count
-    max_steps = graph.shape[0] * graph.shape[1]
-
-    # Per-plan tables: neighbour slots sorted by the neighbour's goal distance,
-    # so pruning keeps the first K allowed slots.
-    cells = graph.node_cells.astype(np.float64)
-    d_goal = np.hypot(cells[:, 0] - goal[0], cells[:, 1] - goal[1])
-    nbr = graph.neighbours
-    valid = nbr >= 0
-    key = np.where(valid, d_goal[np.where(valid, nbr, 0)], np.inf)
-    order = np.argsort(key, axis=1, kind='stable')
-    nbr_s = np.take_along_axis(nbr, order, axis=1)
-    valid_s = nbr_s >= 0
-    cost_s = STEP_COSTS[order]
-    # eta_j**beta per slot, scaled so each node's best slot is 1: only ratios
-    # within a node's row matter to the roulette wheel, and this keeps them finite.
-    log_heur = config.beta * heuristic_log_eta(graph.node_cells, start, goal, config)
-    log_heur_s = np.where(valid_s, log_heur[np.where(valid_s, nbr_s, 0)], -np.inf)
-    row_max = log_heur_s.max(axis=1, keepdims=True)
-    row_max[~np.isfinite(row_max)] = 0.0
-    heur_s = np.exp(log_heur_s - row_max)
-    prune_k = config.pruning_k if config.pruning_k < 8 else 0
-
-    tau = np.full((n_nodes, 8), config.tau_base, dtype=np.float64)
-    if config.astar_init and astar_cells is not None and len(astar_cells) > 1:
-        path_nodes = graph.node_of[astar_cells[:, 0] * graph.shape[1] + astar_cells[:, 1]]
-        if np.all(path_nodes >= 0):
-            u, v = path_nodes[:-1], path_nodes[1:]
-            slot = np.argmax(nbr_s[u] == v[:, None], axis=1)
-            tau[u, slot] = config.tau_astar
-    alpha = config.alpha
-    rho = config.rho
-    q = config.q
-
-    # Tabu lists, flat: ant a may still enter node j when free_to_enter[a * stride + j].
-    # Impassable slots point at a sentinel node (index n_nodes) that no ant may
-    # ever enter, so one lookup answers "passable and not yet visited".
-    stride = n_nodes + 1
-    nbr_t = np.where(valid_s, nbr_s, n_nodes).astype(np.int64)
-    free_to_enter = np.ones(ants * stride, dtype=bool)
-    ant_offset = np.arange(ants, dtype=np.int64) * stride
-    free_to_enter[ant_offset + n_nodes] = False
-    all_ants = np.arange(ants)
-    slot_rows = np.arange(ants)
-    best_nodes = None
-    best_from = best_slot = None
+    best_cells = None
+    best_flat = best_slots = None
     best_length = math.inf
     best_iteration = 0
-    candidates: dict[bytes, tuple[float, int, NDArray[np.int32]]] = {}
+    candidates: dict[bytes, tuple[float, int, NDArray[np.intp]]] = {}
     history = []
-    dead_total = 0
+    ants_total = ants_arrived = 0
     stagnant = 0
     timed_out = False
     stop_reason = f'reached max_iterations = {config.max_iterations}'
     iteration = 0
     for iteration in range(1, config.max_iterations + 1):
-        # tau only changes between iterations, so the move weights are fixed within one.
-        weight = heur_s * (tau if alpha == 1.0 else tau ** alpha)
-        free_to_enter[ant_offset + s_node] = False
-        arrived = np.zeros(ants, dtype=bool)
-        act = all_ants
-        act_offset = ant_offset
-        c = np.full(ants, s_node, dtype=np.int64)
-        rec_ant, rec_from, rec_slot, rec_to = [], [], [], []
-        steps = 0
-        while len(act):
-            cand = nbr_t[c]
-            allowed = free_to_enter[act_offset[:, None] + cand]
-            if prune_k:
-                allowed &= allowed.cumsum(1) <= prune_k
-            w = weight[c]
-            w *= allowed
-            cw = w.cumsum(1)
-            total = cw[:, -1]
-            if not total.all():
-                stuck_w = (total <= 0.0) & allowed.any(axis=1)
-                if stuck_w.any():  # weights underflowed: choose uniformly among allowed
-                    cw[stuck_w] = np.cumsum(allowed[stuck_w], axis=1)
-                    total = cw[:, -1]
-                moving = total > 0.0
-                dead_total += int((~moving).sum())
-                act, act_offset, c, cand, cw, total = (
-                    act[moving], act_offset[moving], c[moving], cand[moving], cw[moving],
-                    total[moving])
-                if not len(act):
-                    break
-            r = rng.random(len(act))
-            r *= total
-            # u * total can round up to total (subnormal weights); stay below it so
-            # the wheel always lands on a slot of positive weight.
-            np.minimum(r, np.nextafter(total, 0.0), out=r)
-            choice = (cw <= r[:, None]).sum(1)
-            np.minimum(choice, 7, out=choice)
-            nxt = cand[slot_rows[:len(act)], choice]
-            free_to_enter[act_offset + nxt] = False
-            rec_ant.append(act)
-            rec_from.append(c)
-            rec_slot.append(choice)
-            rec_to.append(nxt)
-            reached = nxt == g_node
-            if reached.any():
-                arrived[act[reached]] = True
-                keep = ~reached
-                act, act_offset, nxt = act[keep], act_offset[keep], nxt[keep]
-            c = nxt
-            steps += 1
-            if steps >= max_steps:
-                dead_total += len(act)
-                break
-            # Every 8 steps: one step is tens of microseconds alone, but on a loaded
-            # machine a thread waiting for the GIL can make it milliseconds.
-            if not steps & 7:
-                if should_stop is not None and should_stop():
-                    raise PlanningCancelledError(f'colony cancelled in iteration {iteration}')
-                if deadline is not None and time.perf_counter() > deadline:
-                    timed_out = True
-                    dead_total += len(act)
-                    break
-        if rec_ant:
-            rec_ant_a = np.concatenate(rec_ant)
-            rec_from_a = np.concatenate(rec_from)
-            rec_slot_a = np.concatenate(rec_slot)
-            rec_to_a = np.concatenate(rec_to)
-            free_to_enter[ant_offset[rec_ant_a] + rec_to_a] = True
-            length = np.bincount(rec_ant_a, weights=cost_s[rec_from_a, rec_slot_a],
-                                 minlength=ants)
-        else:
-            rec_ant_a = rec_from_a = rec_slot_a = rec_to_a = np.zeros(0, dtype=np.int64)
-            length = np.zeros(ants)
-        if timed_out and not arrived.any():
+        if stamp_base > 2**31 - 2 * config.ant_count - 2:
+            stamp.fill(-1)
+            stamp_base = 0
+        seeds = rng.integers(1, 2**63 - 1, size=config.ant_count, dtype=np.int64)
+        cells, slots, offsets, lengths, _, walked, status, _ = _walk_ants(
+            region.free, region.region_of, n_region, tau, scale, field_flat, width, heuristic.code,
+            float(config.alpha), float(config.beta), float(config.w_start),
+            float(config.w_goal), float(config.heuristic_epsilon), float(config.gamma),
+            prune_k, s_flat, g_flat, seeds.view(np.uint64), stamp, stamp_base, stop.flag,
+            _DR, _DC, _STEP)
+        stamp_base += config.ant_count
+        if status == CANCELLED:
+            raise PlanningCancelledError(f'colony cancelled in iteration {iteration}')
+        ants_total += int(walked)
+        arrived = len(lengths)
+        ants_arrived += arrived
+        if status == OUT_OF_TIME and not arrived:
+            timed_out = True
             history.append(best_length)
             break
-        if score_smoothed and arrived.any():
-            length = _smoothed_lengths(graph, score_blocked, g_node, arrived, rec_ant_a,
-                                       rec_from_a, length, config, score_cache)
-
-        tau *= 1.0 - rho
-        if arrived.any():
-            used = arrived[rec_ant_a]
-            np.add.at(tau, (rec_from_a[used], rec_slot_a[used]), q / length[rec_ant_a[used]])
-            it_best = int(np.flatnonzero(arrived)[np.argmin(length[arrived])])
-            it_len = float(length[it_best])
-            mine = rec_ant_a == it_best
-            it_nodes = np.append(rec_from_a[mine], g_node).astype(np.int32)
-            key_bytes = it_nodes.tobytes()
-            if key_bytes not in candidates:
-                candidates[key_bytes] = (it_len, iteration, it_nodes)
-            if it_len < best_length - _IMPROVEMENT_EPS:
-                best_length, best_iteration, best_nodes = it_len, iteration, it_nodes
-                best_from, best_slot = rec_from_a[mine], rec_slot_a[mine]
+        scores = lengths
+        paths = [cells[offsets[k]:offsets[k + 1]] for k in range(arrived)]
+        if score_smoothed and arrived:
+            scores = _smoothed_scores(blocked, region, paths, config, score_cache)
+        # Evaporation: one factor; the stored values are rescaled only when it gets tiny.
+        if config.rho >= 1.0:
+            tau.fill(0.0)
+            scale = 1.0
+        else:
+            scale *= 1.0 - config.rho
+            if scale < _RESCALE_BELOW:
+                tau *= np.float32(scale)
+                scale = 1.0
+        if arrived:
+            _deposit(tau, region.region_of, cells, slots, offsets, np.arange(arrived),
+                     (config.q / np.maximum(scores, 1e-12)) / scale)
+            it_best = int(np.argmin(scores))
+            it_score = float(scores[it_best])
+            it_flat = paths[it_best]
+            key = it_flat.tobytes()
+            if key not in candidates:
+                candidates[key] = (it_score, iteration, region.to_cells(it_flat))
+            if it_score < best_length - _IMPROVEMENT_EPS:
+                best_length, best_iteration = it_score, iteration
+                best_flat = it_flat
+                best_slots = slots[offsets[it_best]:offsets[it_best + 1]]
+                best_cells = candidates[key][2]
                 stagnant = 0
             else:
                 stagnant += 1
         else:
             stagnant += 1
-        if config.elite_weight > 0.0 and best_from is not None:
-            tau[best_from, best_slot] += config.elite_weight * q / best_length
-        np.maximum(tau, TAU_FLOOR, out=tau)
+        if config.elite_weight > 0.0 and best_flat is not None:
+            _deposit(tau, region.region_of, best_flat, best_slots,
+                     np.array([0, len(best_flat)]), np.zeros(1, dtype=np.int64),
+                     np.array([config.elite_weight * config.q / best_length / scale]))
         history.append(best_length)
-        if timed_out:
+        if status == OUT_OF_TIME:
+            timed_out = True
             break
-        if config.stagnation_limit \
-                and stagnant >= config.stagnation_limit:
+        if config.stagnation_limit and stagnant >= config.stagnation_limit:
             stop_reason = (f'best length unchanged for stagnation_limit = '
                            f'{config.stagnation_limit} iterations')
             break
-        if deadline is not None and time.perf_counter() > deadline:
+        state = stop.poll()
+        if state == CANCELLED:
+            raise PlanningCancelledError(f'colony cancelled after iteration {iteration}')
+        if state == OUT_OF_TIME:
             timed_out = True
             break
-        if should_stop is not None and should_stop():
-            raise PlanningCancelledError(f'colony cancelled after iteration {iteration}')
     if timed_out:
-        stop_reason = f'max_planning_time_s = {config.max_planning_time_s} ran out'
+        stop_reason = 'the planning time budget ran out'
+    if ants_arrived == 0:
+        stop_reason = (f'no ant reached the goal ({ants_total} ants in {iteration} '
+                       f'iterations); {stop_reason}')
     kept = sorted(candidates.values(), key=lambda item: (item[0], item[1]))[:max_candidates]
-    return ColonyOutcome(best_nodes, best_length, best_iteration, kept,
-                         np.asarray(history, dtype=np.float64), dead_total, iteration,
-                         timed_out, stop_reason, tau.max(axis=1))
+    pheromone = np.zeros((height + 2) * (width + 2), dtype=np.float32)
+    _pheromone_map(tau, region.cells, scale, pheromone)
+    pheromone = pheromone.reshape(height + 2, width + 2)[1:-1, 1:-1]
+    return ColonyOutcome(best_cells, best_length, best_iteration, kept,
+                         np.asarray(history, dtype=np.float64), ants_total, ants_arrived,
+                         iteration, timed_out, stop_reason, pheromone)
 
 
-def _smoothed_lengths(graph: ColonyGraph, blocked: NDArray[np.bool_], g_node: int,
-                      arrived: NDArray[np.bool_], rec_ant: NDArray[np.int64],
-                      rec_from: NDArray[np.int64], length: NDArray[np.float64],
-                      config: PlannerConfig, cache: dict[bytes, float]) -> NDArray[np.float64]:
-    """
-    Return ``length`` with each arrived ant's entry replaced by its smoothed length.
+def _flat_path(region: ColonyRegion, cells: NDArray[np.intp]) -> NDArray[np.int64] | None:
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    steps = np.abs(np.diff(cells, axis=0))
+    if len(steps) and steps.max() > 1:
+        return None  # not 8-connected
+    return (cells[:, 0] + 1) * region.stride + cells[:, 1] + 1
 
-    One batched greedy smoothing for the iteration's distinct new paths;
-    ``cache`` (path bytes to length) spares re-found paths over the run.
-    """
-    ants = np.flatnonzero(arrived)
-    used = arrived[rec_ant]
-    owner = rec_ant[used]
-    order = np.argsort(owner, kind='stable')  # each ant's moves, in step order
-    owner = owner[order]
-    visited = rec_from[used][order]
-    lo = np.searchsorted(owner, ants, 'left')
-    hi = np.searchsorted(owner, ants, 'right')
-    goal_cell = graph.node_cells[g_node][None, :]
-    paths = [np.vstack([graph.node_cells[visited[a:b]], goal_cell]) for a, b in zip(lo, hi)]
+
+def _smoothed_scores(blocked: NDArray[np.bool_], region: ColonyRegion,
+                     paths: list[NDArray[np.int64]], config: PlannerConfig,
+                     cache: dict[bytes, float]) -> NDArray[np.float64]:
+    """Score each path by its greedy-smoothed length (one batch for the new ones)."""
     keys = [p.tobytes() for p in paths]
-    todo = {}
+    todo: dict[bytes, NDArray[np.int64]] = {}
     for key, p in zip(keys, paths):
         if key not in cache:
             todo.setdefault(key, p)
     if todo:
-        smoothed = smooth_paths(blocked, list(todo.values()), config.smoothing,
-                                config.los_sample_step, 'greedy')
+        smoothed = smooth_paths(blocked, [region.to_cells(p) for p in todo.values()],
+                                config.smoothing, config.los_sample_step, 'greedy')
         for key, points in zip(todo, smoothed):
             cache[key] = path_length(points)
-    out = length.copy()
-    out[ants] = [cache[key] for key in keys]
-    return out
+    return np.array([cache[key] for key in keys], dtype=np.float64)
+
+
+@register_warm_up
+def _warm_up() -> None:
+    blocked = np.zeros((4, 4), dtype=bool)
+    config = PlannerConfig(heuristic='goal', max_iterations=1, ant_count=2, seed=0,
+                           smoothing='none')
+    run_colony(blocked, (0, 0), (3, 3), config, np.random.default_rng(0))
+    field = np.zeros((4, 4))
+    config = config.replace(heuristic='detour')
+    run_colony(blocked, (0, 0), (3, 3), config, np.random.default_rng(0), field=field,
+               guide_cells=np.array([(0, 0), (1, 1), (2, 2), (3, 3)]))

@@ -8,7 +8,8 @@ the ROS layer builds its parameter descriptors from it too.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import field as dataclass_field
+from dataclasses import fields, make_dataclass, replace
 import math
 from typing import Any, NamedTuple
 
@@ -19,7 +20,7 @@ __all__ = ['ConfigField', 'CONFIG_FIELDS', 'PlannerConfig', 'PRESETS', 'ALGORITH
            'validation_problems']
 
 ALGORITHMS = ('aaco', 'aco', 'astar')
-HEURISTICS = ('goal', 'bidirectional', 'bidirectional_enhanced')
+HEURISTICS = ('goal', 'bidirectional', 'bidirectional_enhanced', 'detour')
 SMOOTHING_MODES = ('exact', 'sampled', 'none')
 SHORTCUT_MODES = ('greedy', 'optimal')
 DEPOSIT_LENGTHS = ('raw', 'smoothed')
@@ -59,9 +60,12 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 0.0, 1e6, min_exclusive=True),
     ConfigField('tau_astar', float, 15.0, 'initial pheromone on A* path edges (tau_0 + dtau_A)',
                 0.0, 1e6, min_exclusive=True),
-    ConfigField('heuristic', str, 'bidirectional_enhanced',
-                'improvement 2: goal = 1/d(j,E), bidirectional = 1/(d(S,j)+d(j,E)), '
-                'bidirectional_enhanced = 1/(w_start d(S,j) + w_goal d(j,E) + epsilon)^gamma',
+    ConfigField('heuristic', str, 'detour',
+                'improvement 2: the paper\'s goal = 1/d(j,E), bidirectional = 1/(d(S,j)+d(j,E)), '
+                'bidirectional_enhanced = 1/(w_start d(S,j) + w_goal d(j,E) + epsilon)^gamma; '
+                'or detour (ours) = 1/(1 + c_ij + D_j - D_i)^beta with D the exact cost-to-go '
+                'to the goal, which keeps ants alive on large maps; pruning keeps the K moves '
+                'nearest the goal (the paper) or with the smallest detour',
                 choices=HEURISTICS),
     ConfigField('w_start', float, 0.1, 'enhanced heuristic weight w1 on d(S,j)', 0.0, 100.0),
     ConfigField('w_goal', float, 1.0, 'enhanced heuristic weight w2 on d(j,E)', 0.0, 100.0),
@@ -113,53 +117,8 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
 _FIELD_BY_NAME = {f.name: f for f in CONFIG_FIELDS}
 
 
-@dataclass(frozen=True)
-class PlannerConfig:
-    """
-    An immutable, validated planner configuration.
-
-    Every field is described in :data:`CONFIG_FIELDS`.  Build one with keyword
-    arguments or from a preset with :meth:`preset`; both validate the whole
-    configuration and raise :class:`InvalidConfigError` with the reason.
-
-    Examples
-    --------
-    >>> PlannerConfig.preset('traditional').pruning_k
-    8
-    >>> PlannerConfig(beta=5.0).beta
-    5.0
-
-    """
-
-    algorithm: str = 'aaco'
-    alpha: float = 1.0
-    beta: float = 7.0
-    rho: float = 0.9
-    q: float = 1.0
-    ant_count: int = 50
-    max_iterations: int = 100
-    astar_connectivity: int = 8
-    astar_init: bool = True
-    tau_base: float = 2.0
-    tau_astar: float = 15.0
-    heuristic: str = 'bidirectional_enhanced'
-    w_start: float = 0.1
-    w_goal: float = 1.0
-    heuristic_epsilon: float = 1.0
-    gamma: float = 3.0
-    elite_weight: float = 2.0
-    pruning_k: int = 5
-    stagnation_limit: int = 3
-    smoothing: str = 'exact'
-    shortcut: str = 'greedy'
-    deposit_length: str = 'raw'
-    los_sample_step: float = 0.5
-    goal_tolerance_m: float = 0.5
-    start_escape_m: float = 0.5
-    max_planning_time_s: float = 0.0
-    seed: int = -1
-    downsample_factor: int = 1
-    corridor_radius_cells: int = 0
+class _ConfigMethods:
+    """Validation, conversion and presets of :class:`PlannerConfig`."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -185,7 +144,7 @@ class PlannerConfig:
         """Return the configuration as a plain ``{name: value}`` dict."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
-    def replace(self, **changes: Any) -> PlannerConfig:
+    def replace(self, **changes: Any):
         """Return a validated copy with ``changes`` applied."""
         unknown = sorted(set(changes) - set(_FIELD_BY_NAME))
         if unknown:
@@ -193,17 +152,41 @@ class PlannerConfig:
         return replace(self, **changes)
 
     @classmethod
-    def preset(cls, name: str, **overrides: Any) -> PlannerConfig:
+    def preset(cls, name: str, **overrides: Any):
         """
-        Return the named preset, ``'aaco'`` or ``'traditional'``, with ``overrides`` applied.
+        Return the named preset (see :data:`PRESETS`) with ``overrides`` applied.
 
-        Both presets use the paper's alpha 1, beta 7, rho 0.9, Q 1, 50 ants and
-        100 iterations.
+        ``'default'`` is the measured best configuration, ``'paper'`` the
+        paper's A*-ACO rules (``'aaco'`` is the same), ``'traditional'`` the
+        paper's baseline ACO.
         """
         if name not in PRESETS:
             raise InvalidConfigError(
                 f'unknown preset {name!r}; choose one of {", ".join(sorted(PRESETS))}')
         return cls(**{**PRESETS[name], **overrides})
+
+
+# The dataclass is made from the table, so every default is written once.
+PlannerConfig = make_dataclass(
+    'PlannerConfig', [(f.name, f.type, dataclass_field(default=f.default))
+                      for f in CONFIG_FIELDS],
+    bases=(_ConfigMethods,), frozen=True, eq=True, namespace={'__module__': __name__})
+PlannerConfig.__doc__ = """
+    An immutable, validated planner configuration.
+
+    Every field, with its default and range, is described in
+    :data:`CONFIG_FIELDS`, from which this class is made.  Build one with
+    keyword arguments or from a preset with :meth:`preset`; both validate the
+    whole configuration and raise :class:`InvalidConfigError` with the reason.
+
+    Examples
+    --------
+    >>> PlannerConfig.preset('traditional').pruning_k
+    8
+    >>> PlannerConfig(beta=5.0).beta
+    5.0
+
+    """
 
 
 def _coerce(spec: ConfigField, value: Any) -> Any:
@@ -294,9 +277,20 @@ def validation_problems(values: dict[str, Any]) -> list[str]:
     return problems
 
 
+#: The paper's A*-ACO rules (its heuristic, pruning, greedy shortcuts, 8-connected A*).
+_PAPER = {
+    'heuristic': 'bidirectional_enhanced',
+    'shortcut': 'greedy',
+    'astar_connectivity': 8,
+    'deposit_length': 'raw',
+}
+
 PRESETS: dict[str, dict[str, Any]] = {
-    'aaco': {},
+    'default': {},
+    'paper': dict(_PAPER),
+    'aaco': dict(_PAPER),
     'traditional': {
+        **_PAPER,
         'algorithm': 'aco',
         'astar_init': False,
         'heuristic': 'goal',

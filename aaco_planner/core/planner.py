@@ -1,8 +1,28 @@
 """
-The planner facade: endpoints, A*, colony, smoothing, result.
+The planner facade: endpoints, planning grid, guide, colony, selection, result.
 
-:func:`plan` is the one entry point the CLI and the ROS node call.  It works
-on an already inflated :class:`~aaco_planner.core.grid.GridMap`.
+:func:`plan` is the one entry point the CLI and the ROS node call; a
+:class:`Planner` keeps what depends on the map alone between plans.  Both
+work on an already inflated :class:`~aaco_planner.core.grid.GridMap`.
+
+The stages of a plan, each in its own function below:
+
+1. *endpoints*: check the cells, move a blocked start or goal to the nearest
+   free cell within ``start_escape_m`` / ``goal_tolerance_m``;
+2. *planning grid*: the map, or a coarser one (``downsample_factor``);
+3. *guide*: the exact cost-to-go field from the goal (for the ``detour``
+   heuristic) and the guide path: a walk down that field, or A* (always for
+   ``astar_connectivity`` 16, a corridor or the paper's heuristics);
+4. *colony*: the ants, seeded with the guide;
+5. *selection*: the guide and the colony's distinct iteration-best paths are
+   smoothed and the shortest is returned, so the result is never longer than
+   guide + smoothing.
+
+``max_planning_time_s`` (or the caller's ``budget_s``) bounds every stage:
+when it runs out in the colony, the best paths so far are smoothed and the
+best returned (status ``timeout``); when it runs out before the guide exists,
+:class:`~aaco_planner.core.errors.PlanningTimeoutError` is raised.  The final
+smoothing itself always completes (milliseconds; it stops only on cancel).
 """
 
 from __future__ import annotations
@@ -10,25 +30,28 @@ from __future__ import annotations
 from dataclasses import replace
 import math
 import time
-from typing import Callable, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .astar import astar, path_length
-from .colony import build_graph, run_colony
+from .colony import ColonyOutcome, make_region, padded_free, run_colony
 from .config import PlannerConfig, PRESETS
 from .errors import (GoalOccupiedError, GoalOutsideMapError, NoPathError, StartOccupiedError,
                      StartOutsideMapError)
+from .field import cost_to_go, descend
 from .grid import GridMap
+from .heuristics import HEURISTIC_REGISTRY
 from .inflation import inflate_mask
 from .line_of_sight import segment_is_clear
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
 from .smoothing import path_is_clear, smooth_path, smooth_paths
+from .stop import StopSignal
 
-__all__ = ['plan', 'plan_world', 'nearest_free_cell', 'effective_config', 'coarsen']
+__all__ = ['Planner', 'plan', 'plan_world', 'nearest_free_cell', 'effective_config', 'coarsen']
 
-# Colony paths kept for the final smoothed-length comparison (besides A*'s).
+# Colony paths kept for the final smoothed-length comparison (besides the guide's).
 _COLONY_CANDIDATES = 6
 # How far (coarse cells) a blocked coarse endpoint looks for a visible free one.
 _COARSE_ENDPOINT_REACH = 2
@@ -131,9 +154,301 @@ def _coarse_endpoint(fine_blocked: NDArray[np.bool_], coarse: NDArray[np.bool_],
     return None
 
 
+class _Endpoints(NamedTuple):
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    requested_start: tuple[int, int]
+    requested_goal: tuple[int, int]
+
+
+class _PlanningGrid(NamedTuple):
+    blocked: NDArray[np.bool_]
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    factor: int
+
+
+class _Guide(NamedTuple):
+    cells: NDArray[np.intp] | None
+    cost: float | None
+    field: NDArray[np.float64] | None
+    region_mask: NDArray[np.bool_] | None
+
+
+class Planner:
+    """
+    Plans on one inflated grid, keeping what depends on the map alone.
+
+    Parameters
+    ----------
+    grid : GridMap
+        The map, already inflated by the robot radius.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> planner = Planner(GridMap(np.zeros((5, 5), bool)))
+    >>> planner.plan((0, 0), (4, 4), PlannerConfig(seed=1)).waypoints_cells.tolist()
+    [[0, 0], [4, 4]]
+
+    """
+
+    def __init__(self, grid: GridMap) -> None:
+        self.grid = grid
+        self._free_padded: NDArray[np.uint8] | None = None
+
+    def free_padded(self) -> NDArray[np.uint8]:
+        """Return the padded free mask of the full-resolution grid (made once)."""
+        if self._free_padded is None:
+            self._free_padded = padded_free(self.grid.blocked)
+        return self._free_padded
+
+    def plan(self, start_cell: Sequence[int], goal_cell: Sequence[int],
+             config: PlannerConfig | None = None, *,
+             should_stop: Callable[[], bool] | None = None,
+             budget_s: Callable[[], float] | None = None) -> PlanResult:
+        """Plan from ``start_cell`` to ``goal_cell``; see :func:`plan`."""
+        t_begin = time.perf_counter()
+        config = effective_config(config if config is not None else PlannerConfig())
+
+        def deadline() -> float | None:
+            budget = budget_s() if budget_s is not None else config.max_planning_time_s
+            return t_begin + budget if budget > 0 else None
+
+        with StopSignal(should_stop, deadline) as stop:
+            return self._plan(start_cell, goal_cell, config, stop, t_begin, should_stop,
+                              budget_s)
+
+    def _plan(self, start_cell, goal_cell, config: PlannerConfig, stop: StopSignal,
+              t_begin: float, should_stop, budget_s) -> PlanResult:
+        notes: list[str] = []
+        ends = self._endpoints(start_cell, goal_cell, config, notes)
+        if ends.start == ends.goal:
+            cells = np.array([ends.start], dtype=np.intp)
+            return self._result(config, ends, notes, status=STATUS_SUCCESS,
+                                reason='start and goal are the same free cell', raw=cells,
+                                smoothed=cells, t_begin=t_begin)
+        stop.check('endpoint checks')
+        pgrid = self._planning_grid(ends, config, notes)
+        times: dict[str, float] = {}
+        try:
+            guide = self._guide(pgrid, config, stop, times)
+        except NoPathError:
+            if pgrid.factor > 1:
+                # The coarse grid may close a gap the full grid leaves open.
+                result = self.plan(ends.requested_start, ends.requested_goal,
+                                   _full_resolution(config, t_begin),
+                                   should_stop=should_stop, budget_s=_rest(budget_s, t_begin))
+                return replace(result, reason=f'{result.reason} (the coarse grid closed the '
+                                              f'way; planned at full resolution)')
+            raise NoPathError(
+                f'no path from cell {_cell_text(ends.start)} to cell {_cell_text(ends.goal)}: '
+                f'they are not connected on the inflated map') from None
+        outcome = self._colony(pgrid, guide, config, stop, times)
+        return self._select(ends, pgrid, guide, outcome, config, notes, times, t_begin,
+                            should_stop, budget_s)
+
+    # -- stages ----------------------------------------------------------
+
+    def _endpoints(self, start_cell, goal_cell, config: PlannerConfig,
+                   notes: list[str]) -> _Endpoints:
+        grid = self.grid
+        requested_start = _check_cell(grid, start_cell, 'start')
+        requested_goal = _check_cell(grid, goal_cell, 'goal')
+        res = grid.resolution_m
+        start = nearest_free_cell(grid.blocked, requested_start, config.start_escape_m / res)
+        if start is None:
+            raise StartOccupiedError(
+                f'start cell {_cell_text(requested_start)} is blocked and no free cell lies '
+                f'within start_escape_m = {config.start_escape_m} m')
+        goal = nearest_free_cell(grid.blocked, requested_goal, config.goal_tolerance_m / res)
+        if goal is None:
+            raise GoalOccupiedError(
+                f'goal cell {_cell_text(requested_goal)} is blocked and no free cell lies '
+                f'within goal_tolerance_m = {config.goal_tolerance_m} m')
+        if start != requested_start:
+            notes.append(f'start moved to free cell {_cell_text(start)}')
+        if goal != requested_goal:
+            notes.append(f'goal moved to free cell {_cell_text(goal)}')
+        return _Endpoints(start, goal, requested_start, requested_goal)
+
+    def _planning_grid(self, ends: _Endpoints, config: PlannerConfig,
+                       notes: list[str]) -> _PlanningGrid:
+        blocked = self.grid.blocked
+        factor = config.downsample_factor
+        if factor > 1:
+            coarse = coarsen(blocked, factor)
+            c_start = _coarse_endpoint(blocked, coarse, ends.start, factor)
+            c_goal = _coarse_endpoint(blocked, coarse, ends.goal, factor)
+            if c_start is not None and c_goal is not None and c_start != c_goal:
+                return _PlanningGrid(coarse, c_start, c_goal, factor)
+            notes.append('planned at full resolution (endpoints do not fit the coarse grid)')
+        return _PlanningGrid(blocked, ends.start, ends.goal, 1)
+
+    def _guide(self, pgrid: _PlanningGrid, config: PlannerConfig, stop: StopSignal,
+               times: dict[str, float]) -> _Guide:
+        """The cost-to-go field (when needed) and the guide path (aaco, astar)."""
+        wants_field = (config.algorithm != 'astar'
+                       and HEURISTIC_REGISTRY[config.heuristic].needs_field)
+        wants_guide = config.algorithm in ('aaco', 'astar')
+        corridor = config.corridor_radius_cells > 0 and config.algorithm == 'aaco'
+        cells = cost = field = mask = None
+        t0 = time.perf_counter()
+        # A* runs when the guide cannot come from the field: 16-connected moves, a corridor
+        # (the field is then computed inside it), or no field at all.
+        if wants_guide and (config.astar_connectivity == 16 or corridor or not wants_field):
+            cells, cost = astar(pgrid.blocked, pgrid.start, pgrid.goal, stop=stop,
+                                connectivity=config.astar_connectivity)
+            times['astar'] = time.perf_counter() - t0
+        if corridor and cells is not None:
+            mask = np.zeros(pgrid.blocked.shape, dtype=bool)
+            mask[cells[:, 0], cells[:, 1]] = True
+            mask = inflate_mask(mask, float(config.corridor_radius_cells))
+        if wants_field:
+            t1 = time.perf_counter()
+            field = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop, node_mask=mask)
+            times['field'] = time.perf_counter() - t1
+            if not np.isfinite(field[pgrid.start]):
+                raise NoPathError('the start is not connected to the goal')
+            mask = np.isfinite(field)
+            if cells is None and wants_guide:
+                t1 = time.perf_counter()
+                cells = descend(field, pgrid.start, blocked=pgrid.blocked)
+                cost = float(field[pgrid.start])
+                times['astar'] = time.perf_counter() - t1
+        return _Guide(cells, cost, field, mask)
+
+    def _colony(self, pgrid: _PlanningGrid, guide: _Guide, config: PlannerConfig,
+                stop: StopSignal, times: dict[str, float]) -> ColonyOutcome | None:
+        if config.algorithm == 'astar':
+            return None
+        t0 = time.perf_counter()
+        free = self.free_padded() if pgrid.factor == 1 else None
+        region = make_region(pgrid.blocked, guide.region_mask, free_padded=free)
+        rng = np.random.default_rng(None if config.seed < 0 else config.seed)
+        outcome = run_colony(pgrid.blocked, pgrid.start, pgrid.goal, config, rng,
+                             region=region, field=guide.field, guide_cells=guide.cells,
+                             stop=stop, max_candidates=_COLONY_CANDIDATES)
+        times['colony'] = time.perf_counter() - t0
+        return outcome
+
+    def _select(self, ends: _Endpoints, pgrid: _PlanningGrid, guide: _Guide,
+                outcome: ColonyOutcome | None, config: PlannerConfig, notes: list[str],
+                times: dict[str, float], t_begin: float, should_stop,
+                budget_s) -> PlanResult:
+        candidates = []
+        if guide.cells is not None:
+            candidates.append((guide.cells, 'astar', 0))
+        if outcome is not None:
+            seen = {guide.cells.tobytes()} if guide.cells is not None else set()
+            for _, iteration, cells in outcome.candidates:
+                if cells.tobytes() not in seen:  # the colony often re-finds the guide
+                    seen.add(cells.tobytes())
+                    candidates.append((cells, 'colony', iteration))
+        if not candidates:
+            raise NoPathError(
+                f'no ant reached the goal cell {_cell_text(ends.goal)} from '
+                f'{_cell_text(ends.start)}: {outcome.stop_reason}')
+        t0 = time.perf_counter()
+        factor = pgrid.factor
+        blocked = self.grid.blocked
+        # The final smoothing completes even when the budget has run out; only a
+        # cancellation stops it.
+        with StopSignal(should_stop) as cancel_only:
+            smoothed_all, fell_back = smooth_paths(
+                pgrid.blocked, [raw for raw, _, _ in candidates], config.smoothing,
+                config.los_sample_step, config.shortcut, stop=cancel_only,
+                return_fallback=True)
+            best = None
+            for (raw, source, iteration), smoothed, fb in zip(candidates, smoothed_all,
+                                                              fell_back):
+                if factor > 1:
+                    raw = _join(ends.start, _to_fine(raw, factor), ends.goal)
+                    smoothed, fb2 = smooth_path(
+                        blocked, _join(ends.start, _to_fine(smoothed, factor), ends.goal),
+                        config.smoothing, config.los_sample_step, config.shortcut,
+                        stop=cancel_only, return_fallback=True)
+                    fb = fb or fb2
+                key = (path_length(smoothed), path_length(raw))
+                if best is None or key < best[0]:
+                    best = (key, raw, smoothed, source, iteration, fb)
+            cancel_only.check('smoothing')
+        times['smoothing'] = time.perf_counter() - t0
+        _, raw, smoothed, source, iteration, fell = best
+        if config.smoothing != 'sampled' and not path_is_clear(blocked, smoothed):
+            # A safety net: by construction this does not happen; if it ever does,
+            # the full-resolution plan is the one to trust.
+            if factor > 1:
+                return self.plan(ends.requested_start, ends.requested_goal,
+                                 _full_resolution(config, t_begin), should_stop=should_stop,
+                                 budget_s=_rest(budget_s, t_begin))
+            raise NoPathError(f'internal check failed: the path from {_cell_text(ends.start)} '
+                              f'to {_cell_text(ends.goal)} touches a blocked cell; refusing '
+                              f'to return it')
+        if fell:
+            notes.append(f'shortcut {config.shortcut} hit its work cap and fell back to greedy')
+        timed_out = outcome is not None and outcome.timed_out
+        if outcome is None:
+            reason = 'A* path with line-of-sight smoothing'
+        else:
+            reason = (f'{outcome.stop_reason}; returned the {source} path'
+                      + ('' if source == 'astar' else f' first found at iteration {iteration}'))
+        pheromone = None
+        if outcome is not None:
+            pheromone = outcome.pheromone
+            if factor > 1:
+                pheromone = np.repeat(np.repeat(pheromone, factor, axis=0), factor, axis=1)
+                pheromone = pheromone[:self.grid.height, :self.grid.width]
+        guide_len = None
+        if guide.cells is not None:
+            guide_len = float(path_length(_join(ends.start, _to_fine(guide.cells, factor),
+                                                ends.goal)) if factor > 1 else guide.cost)
+        history = outcome.history * factor if outcome is not None else np.zeros(0)
+        return self._result(
+            config, ends, notes, status=STATUS_TIMEOUT if timed_out else STATUS_SUCCESS,
+            reason=reason, raw=raw, smoothed=smoothed, t_begin=t_begin, times=times,
+            astar_len=guide_len, iteration=iteration, outcome=outcome, history=history,
+            source=source, pheromone=pheromone, shortcut_fell_back=fell)
+
+    def _result(self, config: PlannerConfig, ends: _Endpoints, notes: list[str], *,
+                status: str, reason: str, raw, smoothed, t_begin: float,
+                times: dict[str, float] | None = None, astar_len: float | None = None,
+                iteration: int = 0, outcome: ColonyOutcome | None = None,
+                history=None, source: str = 'astar', pheromone=None,
+                shortcut_fell_back: bool = False) -> PlanResult:
+        grid = self.grid
+        times = times or {}
+        length_cells = path_length(smoothed)
+        if notes:
+            reason = f'{reason} ({"; ".join(notes)})'
+        return PlanResult(
+            status=status, reason=reason,
+            raw_cells=np.asarray(raw, dtype=np.intp),
+            waypoints_cells=np.asarray(smoothed, dtype=np.intp),
+            waypoints_world=grid.cells_to_world(smoothed),
+            length_cells=length_cells, length_m=length_cells * grid.resolution_m,
+            raw_length_cells=path_length(raw), astar_length_cells=astar_len,
+            iterations=int(iteration),
+            iterations_run=outcome.iterations_run if outcome is not None else 0,
+            best_length_per_iteration=np.asarray(
+                history if history is not None else np.zeros(0), dtype=np.float64),
+            dead_ants=outcome.dead_ants if outcome is not None else 0,
+            ants_total=outcome.ants_total if outcome is not None else 0,
+            ants_arrived=outcome.ants_arrived if outcome is not None else 0,
+            time_astar_s=times.get('astar', 0.0), time_field_s=times.get('field', 0.0),
+            time_colony_s=times.get('colony', 0.0),
+            time_smoothing_s=times.get('smoothing', 0.0),
+            time_total_s=time.perf_counter() - t_begin,
+            start_cell=ends.start, goal_cell=ends.goal,
+            requested_start_cell=ends.requested_start,
+            requested_goal_cell=ends.requested_goal, source=source, pheromone=pheromone,
+            shortcut_fell_back=shortcut_fell_back)
+
+
 def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
          config: PlannerConfig | None = None, *,
-         should_stop: Callable[[], bool] | None = None) -> PlanResult:
+         should_stop: Callable[[], bool] | None = None,
+         budget_s: Callable[[], float] | None = None) -> PlanResult:
     """
     Plan a collision-free path on an inflated grid.
 
@@ -144,16 +459,20 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
     start_cell, goal_cell : sequence of int
         ``(row, col)`` cells.
     config : PlannerConfig, optional
-        Defaults to ``PlannerConfig()`` (A*-ACO with the paper's parameters).
+        Defaults to ``PlannerConfig()`` (the measured best A*-ACO).
     should_stop : callable, optional
-        Polled during A* and the colony; when it returns True the plan stops
-        with :class:`PlanningCancelledError` (a node shutting down uses it).
+        Polled during every stage; when it returns True the plan stops with
+        :class:`PlanningCancelledError` (a node shutting down uses it).
+    budget_s : callable, optional
+        Returns the current time budget [s] (0 is none), read while the plan
+        runs, so a changed budget applies at once; default
+        ``config.max_planning_time_s``.
 
     Returns
     -------
     PlanResult
-        Status ``'success'``, or ``'timeout'`` when ``max_planning_time_s``
-        ran out (the best path found so far, A*'s at least, is returned).
+        Status ``'success'``, or ``'timeout'`` when the budget ran out in the
+        colony (the best path found so far, the guide's at least, is returned).
 
     Raises
     ------
@@ -165,165 +484,33 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         The goal is blocked and no free cell lies within ``goal_tolerance_m``.
     NoPathError
         No path connects them (or no ant of traditional ACO reached the goal).
+    PlanningTimeoutError
+        The budget ran out before any path was found.
     PlanningCancelledError
         ``should_stop`` returned True.
 
     Notes
     -----
-    ``algorithm='aaco'``: A* runs first and seeds the pheromone; the colony
-    then searches; the A* path and the colony's distinct iteration-best paths
-    are each smoothed and the shortest smoothed one is returned, so the result
-    is never longer than A* + smoothing.  ``'aco'``: the traditional colony
-    alone.  ``'astar'``: A* + smoothing.  With ``downsample_factor`` f > 1 the
-    search runs on a grid f times coarser (a coarse cell is blocked when any of
-    its cells is), the endpoints connect to it by straight clear segments, and
-    a last smoothing pass runs on the full grid; every segment is still clear
-    on the full grid.
+    See the module notes for the stages.  With ``downsample_factor`` f > 1
+    the search runs on a grid f times coarser (a coarse cell is blocked when
+    any of its cells is), the endpoints connect to it by straight clear
+    segments, and a last smoothing pass runs on the full grid; every segment
+    is still clear on the full grid.
 
     """
-    t_begin = time.perf_counter()
-    config = effective_config(config if config is not None else PlannerConfig())
-    requested_start = _check_cell(grid, start_cell, 'start')
-    requested_goal = _check_cell(grid, goal_cell, 'goal')
-    blocked = grid.blocked
-    res = grid.resolution_m
-    start = nearest_free_cell(blocked, requested_start, config.start_escape_m / res)
-    if start is None:
-        raise StartOccupiedError(
-            f'start cell (row {requested_start[0]}, col {requested_start[1]}) is blocked and no '
-            f'free cell lies within start_escape_m = {config.start_escape_m} m')
-    goal = nearest_free_cell(blocked, requested_goal, config.goal_tolerance_m / res)
-    if goal is None:
-        raise GoalOccupiedError(
-            f'goal cell (row {requested_goal[0]}, col {requested_goal[1]}) is blocked and no '
-            f'free cell lies within goal_tolerance_m = {config.goal_tolerance_m} m')
-    deadline = (t_begin + config.max_planning_time_s) if config.max_planning_time_s > 0 else None
-    rng = np.random.default_rng(None if config.seed < 0 else config.seed)
-    moved = []
-    if start != requested_start:
-        moved.append(f'start moved to free cell {start}')
-    if goal != requested_goal:
-        moved.append(f'goal moved to free cell {goal}')
+    return Planner(grid).plan(start_cell, goal_cell, config, should_stop=should_stop,
+                              budget_s=budget_s)
 
-    if start == goal:
-        cells = np.array([start], dtype=np.intp)
-        return _result(grid, STATUS_SUCCESS, 'start and goal are the same free cell',
-                       cells, cells, None, 0, 0, np.zeros(0), 0, (0.0, 0.0, 0.0), t_begin,
-                       start, goal, requested_start, requested_goal, 'astar', None, moved)
 
-    factor = config.downsample_factor
-    plan_blocked, p_start, p_goal = blocked, start, goal
-    if factor > 1:
-        coarse = coarsen(blocked, factor)
-        c_start = _coarse_endpoint(blocked, coarse, start, factor)
-        c_goal = _coarse_endpoint(blocked, coarse, goal, factor)
-        if c_start is None or c_goal is None or c_start == c_goal:
-            factor = 1  # the coarse grid cannot serve these endpoints: plan at full resolution
-            moved.append('planned at full resolution (endpoints do not fit the coarse grid)')
-        else:
-            plan_blocked, p_start, p_goal = coarse, c_start, c_goal
+def _rest(budget_s, t_begin: float):
+    """Return the budget callable for a re-plan that started at ``t_begin``."""
+    if budget_s is None:
+        return None
 
-    t_astar = 0.0
-    astar_cells = None
-    astar_len = None
-    if config.algorithm in ('aaco', 'astar'):
-        t0 = time.perf_counter()
-        try:
-            astar_cells, astar_len = astar(plan_blocked, p_start, p_goal,
-                                           should_stop=should_stop,
-                                           connectivity=config.astar_connectivity)
-        except NoPathError:
-            if factor > 1:
-                # The coarse grid may close a gap the full grid leaves open.
-                result = plan(grid, requested_start, requested_goal,
-                              _full_resolution(config, t_begin), should_stop=should_stop)
-                return replace(result, reason=f'{result.reason} (the coarse grid closed the way; '
-                                              f'planned at full resolution)')
-            raise NoPathError(
-                f'no path from cell {start} to cell {goal}: they are not connected on the '
-                f'inflated map') from None
-        t_astar = time.perf_counter() - t0
-
-    t_colony = 0.0
-    outcome = None
-    graph = None
-    if config.algorithm != 'astar':
-        t0 = time.perf_counter()
-        node_mask = None
-        if config.corridor_radius_cells > 0 and astar_cells is not None:
-            node_mask = np.zeros(plan_blocked.shape, dtype=bool)
-            node_mask[astar_cells[:, 0], astar_cells[:, 1]] = True
-            node_mask = inflate_mask(node_mask, float(config.corridor_radius_cells))
-        graph = build_graph(plan_blocked, node_mask)
-        outcome = run_colony(graph, p_start, p_goal, config, rng, astar_cells=astar_cells,
-                             deadline=deadline, max_candidates=_COLONY_CANDIDATES,
-                             should_stop=should_stop)
-        t_colony = time.perf_counter() - t0
-
-    candidates = []
-    if astar_cells is not None:
-        candidates.append((astar_cells, 'astar', 0))
-    if outcome is not None:
-        seen = {astar_cells.tobytes()} if astar_cells is not None else set()
-        for _, iteration, nodes in outcome.candidates:
-            cells = graph.node_cells[nodes]
-            if cells.tobytes() not in seen:  # the colony often re-finds the A* path
-                seen.add(cells.tobytes())
-                candidates.append((cells, 'colony', iteration))
-    if not candidates:
-        raise NoPathError(
-            f'no ant reached the goal cell {goal} from {start} in {outcome.iterations_run} '
-            f'iterations ({outcome.dead_ants} dead ants); {outcome.stop_reason}')
-
-    t0 = time.perf_counter()
-    smoothed_all = smooth_paths(plan_blocked, [raw for raw, _, _ in candidates],
-                                config.smoothing, config.los_sample_step, config.shortcut)
-    best = None
-    for (raw, source, iteration), smoothed in zip(candidates, smoothed_all):
-        if factor > 1:
-            raw = _join(start, _to_fine(raw, factor), goal)
-            smoothed = smooth_path(blocked, _join(start, _to_fine(smoothed, factor), goal),
-                                   config.smoothing, config.los_sample_step, config.shortcut)
-        key = (path_length(smoothed), path_length(raw))
-        if best is None or key < best[0]:
-            best = (key, raw, smoothed, source, iteration)
-    t_smooth = time.perf_counter() - t0
-    _, raw, smoothed, source, iteration = best
-    if config.smoothing != 'sampled' and not path_is_clear(blocked, smoothed):
-        # A safety net: by construction this does not happen; if it ever does,
-        # the full-resolution plan is the one to trust.
-        if factor > 1:
-            return plan(grid, requested_start, requested_goal,
-                        _full_resolution(config, t_begin), should_stop=should_stop)
-        raise NoPathError(f'internal check failed: the path from {start} to {goal} touches a '
-                          f'blocked cell; refusing to return it')
-
-    timed_out = outcome is not None and outcome.timed_out
-    if outcome is None:
-        reason = 'A* path with line-of-sight smoothing'
-        history = np.zeros(0)
-        iterations_run = dead = 0
-    else:
-        reason = (f'{outcome.stop_reason}; returned the {source} path'
-                  + ('' if source == 'astar' else f' first found at iteration {iteration}'))
-        history = outcome.history
-        iterations_run, dead = outcome.iterations_run, outcome.dead_ants
-    pheromone = None
-    if outcome is not None:
-        pheromone = np.zeros(plan_blocked.size)
-        pheromone[graph.node_cells[:, 0] * plan_blocked.shape[1] + graph.node_cells[:, 1]] = \
-            outcome.pheromone
-        pheromone = pheromone.reshape(plan_blocked.shape)
-        if factor > 1:
-            pheromone = np.repeat(np.repeat(pheromone, factor, axis=0), factor, axis=1)
-            pheromone = pheromone[:grid.height, :grid.width]
-    astar_len_cells = None if astar_len is None else float(
-        path_length(_join(start, _to_fine(astar_cells, factor), goal)) if factor > 1
-        else astar_len)
-    return _result(grid, STATUS_TIMEOUT if timed_out else STATUS_SUCCESS, reason, raw, smoothed,
-                   astar_len_cells, iteration, iterations_run, history * factor, dead,
-                   (t_astar, t_colony, t_smooth), t_begin, start, goal, requested_start,
-                   requested_goal, source, pheromone, moved)
+    def rest() -> float:
+        budget = budget_s()
+        return max(budget - (time.perf_counter() - t_begin), 1e-6) if budget > 0 else 0.0
+    return rest
 
 
 def _full_resolution(config: PlannerConfig, t_begin: float) -> PlannerConfig:
@@ -343,31 +530,14 @@ def _join(start: tuple[int, int], cells: NDArray[np.intp],
     return out[keep]
 
 
-def _result(grid, status, reason, raw, smoothed, astar_len, iteration, iterations_run, history,
-            dead, times, t_begin, start, goal, requested_start, requested_goal, source,
-            pheromone, notes) -> PlanResult:
-    length_cells = path_length(smoothed)
-    if notes:
-        reason = f'{reason} ({"; ".join(notes)})'
-    return PlanResult(
-        status=status, reason=reason,
-        raw_cells=np.asarray(raw, dtype=np.intp),
-        waypoints_cells=np.asarray(smoothed, dtype=np.intp),
-        waypoints_world=grid.cells_to_world(smoothed),
-        length_cells=length_cells, length_m=length_cells * grid.resolution_m,
-        raw_length_cells=path_length(raw), astar_length_cells=astar_len,
-        iterations=int(iteration), iterations_run=int(iterations_run),
-        best_length_per_iteration=np.asarray(history, dtype=np.float64),
-        dead_ants=int(dead), time_astar_s=times[0], time_colony_s=times[1],
-        time_smoothing_s=times[2], time_total_s=time.perf_counter() - t_begin,
-        start_cell=start, goal_cell=goal, requested_start_cell=requested_start,
-        requested_goal_cell=requested_goal, source=source, pheromone=pheromone)
+def _cell_text(cell: tuple[int, int]) -> str:
+    return f'(row {cell[0]}, col {cell[1]})'
 
 
 def plan_world(grid: GridMap, start_xy_m: Sequence[float], goal_xy_m: Sequence[float],
-               config: PlannerConfig | None = None) -> PlanResult:
+               config: PlannerConfig | None = None, **kwargs) -> PlanResult:
     """
-    Plan between world points [m]; see :func:`plan`.
+    Plan between world points [m]; see :func:`plan` (``kwargs`` go to it).
 
     Raises
     ------
@@ -392,4 +562,4 @@ def plan_world(grid: GridMap, start_xy_m: Sequence[float], goal_xy_m: Sequence[f
                         f'y {grid.origin_y_m:.3f}..'
                         f'{grid.origin_y_m + grid.height * grid.resolution_m:.3f} m)')
         cells.append((row, col))
-    return plan(grid, cells[0], cells[1], config)
+    return plan(grid, cells[0], cells[1], config, **kwargs)

@@ -58,15 +58,22 @@ class PlanResult:
     dead_ants : int
         Ants that ended without reaching the goal, over all iterations.
     time_astar_s, time_colony_s, time_smoothing_s, time_total_s : float
-        Wall time of each stage and of the whole plan [s].
+        Wall time of each stage and of the whole plan [s] (``time_astar_s``
+        is the guide's: A*, or the walk down the cost-to-go field).
     start_cell, goal_cell : tuple of int
         The cells planned between (after escape / goal tolerance moves).
     requested_start_cell, requested_goal_cell : tuple of int
         The cells asked for.
     source : str
         ``'astar'`` or ``'colony'``: which candidate was returned.
-    pheromone : ndarray of float64, shape (H, W), or None
+    pheromone : ndarray of float32, shape (H, W), or None
         Largest outgoing pheromone per cell after the last iteration.
+    ants_total, ants_arrived : int
+        Ants that walked, and those that reached the goal, over all iterations.
+    time_field_s : float
+        Wall time of the cost-to-go field from the goal [s].
+    shortcut_fell_back : bool
+        ``shortcut='optimal'`` hit its work cap and used greedy shortcuts.
 
     """
 
@@ -92,4 +99,8 @@ class PlanResult:
     requested_start_cell: tuple[int, int]
     requested_goal_cell: tuple[int, int]
     source: str
-    pheromone: NDArray[np.float64] | None = field(default=None, repr=False)
+    pheromone: NDArray[np.float32] | None = field(default=None, repr=False)
+    ants_total: int = 0
+    ants_arrived: int = 0
+    time_field_s: float = 0.0
+    shortcut_fell_back: bool = False
