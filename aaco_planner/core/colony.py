@@ -325,9 +325,11 @@ def _deposit(tau, region_of, cells, slots, offsets, which, amounts):
 
 
 @kernel
-def _seed_path(tau, region_of, cells, slots, value):
+def _seed_path(tau, region_of, cells, slots, value, at_least):
     for s in range(cells.size - 1):
-        tau[region_of[cells[s]] * 8 + slots[s]] = value
+        i = region_of[cells[s]] * 8 + slots[s]
+        if not at_least or tau[i] < value:
+            tau[i] = value
 
 
 @kernel
@@ -383,6 +385,10 @@ class ColonyOutcome:
         Why the run stopped.
     pheromone : ndarray of float32, shape (H, W)
         Largest outgoing pheromone of each region cell at the end (0 elsewhere).
+    tau : ndarray of float32, shape (N * 8,), or None
+        The final pheromone of every region move (with ``keep_tau``).
+    warm_started : bool
+        The run started from ``initial_tau``.
 
     """
 
@@ -397,6 +403,8 @@ class ColonyOutcome:
     timed_out: bool
     stop_reason: str
     pheromone: NDArray[np.float32]
+    tau: NDArray[np.float32] | None = None
+    warm_started: bool = False
 
     @property
     def dead_ants(self) -> int:
@@ -410,7 +418,9 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                field: NDArray[np.float64] | None = None,
                guide_cells: NDArray[np.intp] | None = None,
                stop: StopSignal | None = None, max_candidates: int = 8,
-               should_stop: Callable[[], bool] | None = None) -> ColonyOutcome:
+               should_stop: Callable[[], bool] | None = None,
+               initial_tau: NDArray[np.float32] | None = None,
+               keep_tau: bool = False) -> ColonyOutcome:
     """
     Run the colony from ``start`` to ``goal`` (``(row, col)`` cells of the region).
 
@@ -439,13 +449,20 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         How many distinct iteration-best paths to keep for smoothing.
     should_stop : callable, optional
         For callers without a StopSignal (one is made for the run).
+    initial_tau : ndarray of float32, shape (N * 8,), optional
+        Pheromone to start from (a warm start: the last plan's to the same goal
+        on the same region), evaporated once and kept at least ``tau_base``;
+        the guide's moves are then raised to at least ``tau_astar``.
+    keep_tau : bool
+        Return the final pheromone in :attr:`ColonyOutcome.tau`.
 
     """
     if stop is None:
         with StopSignal(should_stop) as own:
             return run_colony(blocked, start, goal, config, rng, region=region, field=field,
                               guide_cells=guide_cells, stop=own,
-                              max_candidates=max_candidates)
+                              max_candidates=max_candidates, initial_tau=initial_tau,
+                              keep_tau=keep_tau)
     blocked = np.asarray(blocked, dtype=bool)
     height, width = blocked.shape
     heuristic = HEURISTIC_REGISTRY[config.heuristic]
@@ -459,13 +476,19 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     n_region = len(region.cells)
     field_flat = (np.ascontiguousarray(field, dtype=np.float64).reshape(-1)
                   if field is not None else np.zeros(1))
-    tau = np.full(n_region * 8, config.tau_base, dtype=np.float32)
+    warm = initial_tau is not None and initial_tau.shape == (n_region * 8,)
+    if warm:
+        tau = np.maximum(initial_tau * np.float32(1.0 - config.rho),
+                         np.float32(config.tau_base))
+    else:
+        tau = np.full(n_region * 8, config.tau_base, dtype=np.float32)
     scale = 1.0
     if config.astar_init and guide_cells is not None and len(guide_cells) > 1:
         flat = _flat_path(region, guide_cells)
         if flat is not None and np.all(region.region_of[flat] >= 0):
             _seed_path(tau, region.region_of, flat,
-                       _cells_to_moves(flat, width, _DR, _DC), np.float32(config.tau_astar))
+                       _cells_to_moves(flat, width, _DR, _DC), np.float32(config.tau_astar),
+                       warm)
     prune_k = config.pruning_k if config.pruning_k < 8 else 8
     stamp = np.full(n_region, -1, dtype=np.int32)
     stamp_base = 0
@@ -562,9 +585,12 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     pheromone = np.zeros((height + 2) * (width + 2), dtype=np.float32)
     _pheromone_map(tau, region.cells, scale, pheromone)
     pheromone = pheromone.reshape(height + 2, width + 2)[1:-1, 1:-1]
+    final_tau = None
+    if keep_tau:
+        final_tau = tau if scale == 1.0 else tau * np.float32(scale)
     return ColonyOutcome(best_cells, best_length, best_iteration, kept,
                          np.asarray(history, dtype=np.float64), ants_total, ants_arrived,
-                         iteration, timed_out, stop_reason, pheromone)
+                         iteration, timed_out, stop_reason, pheromone, final_tau, warm)
 
 
 def _flat_path(region: ColonyRegion, cells: NDArray[np.intp]) -> NDArray[np.int64] | None:

@@ -109,6 +109,10 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
     ConfigField('downsample_factor', int, 1,
                 'plan on a grid coarser by this odd factor (a coarse cell is blocked '
                 'when any of its cells is); 1 is off', 1, 15),
+    ConfigField('warm_start', bool, False,
+                'ours: a replan to a goal whose state is cached (Planner with a replan '
+                'cache, the node) starts the colony from that plan\'s pheromone, evaporated '
+                'once, instead of the A* seeding alone'),
     ConfigField('corridor_radius_cells', int, 0,
                 'restrict the colony to cells within this distance of the A* path '
                 '[planning cells]; 0 is the whole map', 0, 100000),

@@ -27,8 +27,10 @@ smoothing itself always completes (milliseconds; it stops only on cancel).
 
 from __future__ import annotations
 
-from dataclasses import replace
+from collections import OrderedDict
+from dataclasses import dataclass, replace
 import math
+import threading
 import time
 from typing import Callable, NamedTuple, Sequence
 
@@ -49,7 +51,7 @@ from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
 from .smoothing import path_is_clear, smooth_path, smooth_paths
 from .stop import StopSignal
 
-__all__ = ['Planner', 'plan', 'plan_world', 'nearest_free_cell', 'effective_config', 'coarsen']
+__all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell', 'effective_config', 'coarsen']
 
 # Colony paths kept for the final smoothed-length comparison (besides the guide's).
 _COLONY_CANDIDATES = 6
@@ -173,6 +175,89 @@ class _Guide(NamedTuple):
     cost: float | None
     field: NDArray[np.float64] | None
     region_mask: NDArray[np.bool_] | None
+    #: The cached state used, or the one to fill (None when not cacheable).
+    state: _GoalState | None = None
+    reused: bool = False
+    #: The requested goal when the plan ran to a cached goal one step from it.
+    tail: tuple[int, int] | None = None
+
+
+@dataclass(eq=False)
+class _GoalState:
+    """What a plan to one goal leaves for the next plans to it."""
+
+    field: NDArray[np.float32]
+    region: object = None
+    tau: NDArray[np.float32] | None = None
+
+    @property
+    def nbytes(self) -> int:
+        total = self.field.nbytes
+        if self.region is not None:
+            total += self.region.region_of.nbytes + self.region.cells.nbytes
+        if self.tau is not None:
+            total += self.tau.nbytes
+        return total
+
+
+class ReplanCache:
+    """
+    Per-goal planning state, bounded in memory, least recently used out.
+
+    The cost-to-go field from a goal does not depend on the start, so a replan
+    to the same goal (the robot on its way, Nav2 replanning once a second)
+    needs no search: the guide is a walk down the cached field, and the
+    colony's region and (with ``warm_start``) its pheromone are ready.  Keys
+    are the goal cell of the planning grid plus everything the field depends
+    on besides the map (the downsample factor); a :class:`Planner` belongs to
+    one map, so a new map or a changed robot radius means a new planner and an
+    empty cache.  A goal within one cell of a cached goal uses it.
+
+    Parameters
+    ----------
+    max_mb : float
+        Memory bound [MB] of the cached arrays; 0 caches nothing.
+
+    """
+
+    def __init__(self, max_mb: float) -> None:
+        self.max_bytes = int(max_mb * 1e6)
+        self._entries: OrderedDict[tuple, _GoalState] = OrderedDict()
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the cached arrays."""
+        return sum(state.nbytes for state in self._entries.values())
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def clear(self) -> None:
+        """Forget every entry."""
+        self._entries.clear()
+
+    def lookup(self, rest: tuple, goal: tuple[int, int]) -> tuple[tuple[int, int], _GoalState] | None:
+        """Return ``(cached goal, state)`` for ``goal`` or a goal one cell from it."""
+        for dr, dc in ((0, 0), (-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1),
+                       (1, 1)):
+            key = (goal[0] + dr, goal[1] + dc) + rest
+            state = self._entries.get(key)
+            if state is not None:
+                self._entries.move_to_end(key)
+                return (goal[0] + dr, goal[1] + dc), state
+        return None
+
+    def store(self, rest: tuple, goal: tuple[int, int], state: _GoalState) -> None:
+        """Keep ``state`` for ``goal``, dropping the least recently used to fit the bound."""
+        key = tuple(goal) + rest
+        self._entries.pop(key, None)
+        if state.nbytes > self.max_bytes:
+            return
+        self._entries[key] = state
+        total = self.nbytes
+        while total > self.max_bytes and self._entries:
+            _, old = self._entries.popitem(last=False)
+            total -= old.nbytes
 
 
 class Planner:
@@ -183,6 +268,9 @@ class Planner:
     ----------
     grid : GridMap
         The map, already inflated by the robot radius.
+    replan_cache_mb : float
+        Memory bound of the per-goal :class:`ReplanCache` [MB]; 0 (the
+        default) caches nothing.
 
     Examples
     --------
@@ -193,9 +281,12 @@ class Planner:
 
     """
 
-    def __init__(self, grid: GridMap) -> None:
+    def __init__(self, grid: GridMap, replan_cache_mb: float = 0.0) -> None:
         self.grid = grid
         self._free_padded: NDArray[np.uint8] | None = None
+        self.cache = ReplanCache(replan_cache_mb)
+        # Plans may run on several threads at once; the cache is shared.
+        self._cache_lock = threading.Lock()
 
     def free_padded(self) -> NDArray[np.uint8]:
         """Return the padded free mask of the full-resolution grid (made once)."""
@@ -232,7 +323,7 @@ class Planner:
         pgrid = self._planning_grid(ends, config, notes)
         times: dict[str, float] = {}
         try:
-            guide = self._guide(pgrid, config, stop, times)
+            guide, pgrid = self._guide(pgrid, config, stop, times)
         except NoPathError:
             if pgrid.factor > 1:
                 # The coarse grid may close a gap the full grid leaves open.
@@ -286,13 +377,35 @@ class Planner:
         return _PlanningGrid(blocked, ends.start, ends.goal, 1)
 
     def _guide(self, pgrid: _PlanningGrid, config: PlannerConfig, stop: StopSignal,
-               times: dict[str, float]) -> _Guide:
-        """The cost-to-go field (when needed) and the guide path (aaco, astar)."""
+               times: dict[str, float]) -> tuple[_Guide, _PlanningGrid]:
+        """
+        Return the cost-to-go field (when needed) and the guide path (aaco, astar).
+
+        The planning grid comes back with the goal the guide plans to: a cached
+        goal one cell from the requested one, which ``tail`` then names.
+        """
         wants_field = (config.algorithm != 'astar'
                        and HEURISTIC_REGISTRY[config.heuristic].needs_field)
         wants_guide = config.algorithm in ('aaco', 'astar')
         corridor = config.corridor_radius_cells > 0 and config.algorithm == 'aaco'
         cells = cost = field = mask = None
+        state = None
+        tail = None
+        reused = False
+        rest = (pgrid.factor,)
+        cacheable = wants_field and not corridor and self.cache.max_bytes > 0
+        if cacheable:
+            with self._cache_lock:
+                hit = self.cache.lookup(rest, pgrid.goal)
+            if hit is not None and hit[0] != pgrid.goal \
+                    and not _is_move(pgrid.blocked, hit[0], pgrid.goal):
+                hit = None
+            if hit is not None:
+                cached_goal, state = hit
+                reused = True
+                if cached_goal != pgrid.goal:
+                    tail = pgrid.goal
+                    pgrid = pgrid._replace(goal=cached_goal)
         t0 = time.perf_counter()
         # A* runs when the guide cannot come from the field: 16-connected moves, a corridor
         # (the field is then computed inside it), or no field at all.
@@ -306,7 +419,15 @@ class Planner:
             mask = inflate_mask(mask, float(config.corridor_radius_cells))
         if wants_field:
             t1 = time.perf_counter()
-            field = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop, node_mask=mask)
+            if state is None:
+                # Rounded to float32 as the cache keeps it, so cold and reused plans agree.
+                field32 = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop,
+                                     node_mask=mask).astype(np.float32)
+                if cacheable:
+                    state = _GoalState(field32)
+            else:
+                field32 = state.field
+            field = field32.astype(np.float64)
             times['field'] = time.perf_counter() - t1
             if not np.isfinite(field[pgrid.start]):
                 raise NoPathError('the start is not connected to the goal')
@@ -314,9 +435,9 @@ class Planner:
             if cells is None and wants_guide:
                 t1 = time.perf_counter()
                 cells = descend(field, pgrid.start, blocked=pgrid.blocked)
-                cost = float(field[pgrid.start])
+                cost = path_length(cells)
                 times['astar'] = time.perf_counter() - t1
-        return _Guide(cells, cost, field, mask)
+        return _Guide(cells, cost, field, mask, state, reused, tail), pgrid
 
     def _colony(self, pgrid: _PlanningGrid, guide: _Guide, config: PlannerConfig,
                 stop: StopSignal, times: dict[str, float]) -> ColonyOutcome | None:
@@ -324,11 +445,22 @@ class Planner:
             return None
         t0 = time.perf_counter()
         free = self.free_padded() if pgrid.factor == 1 else None
-        region = make_region(pgrid.blocked, guide.region_mask, free_padded=free)
+        state = guide.state
+        region = state.region if state is not None else None
+        if region is None:
+            region = make_region(pgrid.blocked, guide.region_mask, free_padded=free)
+        goal = pgrid.goal
         rng = np.random.default_rng(None if config.seed < 0 else config.seed)
-        outcome = run_colony(pgrid.blocked, pgrid.start, pgrid.goal, config, rng,
+        initial_tau = state.tau if state is not None and config.warm_start else None
+        outcome = run_colony(pgrid.blocked, pgrid.start, goal, config, rng,
                              region=region, field=guide.field, guide_cells=guide.cells,
-                             stop=stop, max_candidates=_COLONY_CANDIDATES)
+                             stop=stop, max_candidates=_COLONY_CANDIDATES,
+                             initial_tau=initial_tau, keep_tau=state is not None)
+        if state is not None:
+            state.region = region
+            state.tau = outcome.tau
+            with self._cache_lock:
+                self.cache.store((pgrid.factor,), goal, state)
         times['colony'] = time.perf_counter() - t0
         return outcome
 
@@ -345,6 +477,14 @@ class Planner:
                 if cells.tobytes() not in seen:  # the colony often re-finds the guide
                     seen.add(cells.tobytes())
                     candidates.append((cells, 'colony', iteration))
+        if guide.tail is not None:
+            # Planned to a cached goal one move away: the move to the asked goal closes it.
+            tail = np.array([guide.tail], dtype=np.intp)
+            candidates = [(np.vstack([raw, tail]), source, iteration)
+                          for raw, source, iteration in candidates]
+            notes.append(f'reused the cached state of goal {_cell_text(pgrid.goal)}')
+        elif guide.reused:
+            notes.append('reused the cached cost-to-go field of this goal')
         if not candidates:
             raise NoPathError(
                 f'no ant reached the goal cell {_cell_text(ends.goal)} from '
@@ -408,14 +548,15 @@ class Planner:
             config, ends, notes, status=STATUS_TIMEOUT if timed_out else STATUS_SUCCESS,
             reason=reason, raw=raw, smoothed=smoothed, t_begin=t_begin, times=times,
             astar_len=guide_len, iteration=iteration, outcome=outcome, history=history,
-            source=source, pheromone=pheromone, shortcut_fell_back=fell)
+            source=source, pheromone=pheromone, shortcut_fell_back=fell,
+            reused=guide.reused)
 
     def _result(self, config: PlannerConfig, ends: _Endpoints, notes: list[str], *,
                 status: str, reason: str, raw, smoothed, t_begin: float,
                 times: dict[str, float] | None = None, astar_len: float | None = None,
                 iteration: int = 0, outcome: ColonyOutcome | None = None,
                 history=None, source: str = 'astar', pheromone=None,
-                shortcut_fell_back: bool = False) -> PlanResult:
+                shortcut_fell_back: bool = False, reused: bool = False) -> PlanResult:
         grid = self.grid
         times = times or {}
         length_cells = path_length(smoothed)
@@ -442,7 +583,7 @@ class Planner:
             start_cell=ends.start, goal_cell=ends.goal,
             requested_start_cell=ends.requested_start,
             requested_goal_cell=ends.requested_goal, source=source, pheromone=pheromone,
-            shortcut_fell_back=shortcut_fell_back)
+            shortcut_fell_back=shortcut_fell_back, reused=reused)
 
 
 def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
@@ -528,6 +669,14 @@ def _join(start: tuple[int, int], cells: NDArray[np.intp],
     keep = np.ones(len(out), dtype=bool)
     keep[1:] = np.any(out[1:] != out[:-1], axis=1)
     return out[keep]
+
+
+def _is_move(blocked: NDArray[np.bool_], a: tuple[int, int], b: tuple[int, int]) -> bool:
+    """Tell whether ``a`` -> ``b`` is one legal 8-connected move (no corner cutting)."""
+    dr, dc = b[0] - a[0], b[1] - a[1]
+    if max(abs(dr), abs(dc)) != 1 or blocked[b] or blocked[a]:
+        return False
+    return not (dr and dc) or not (blocked[a[0] + dr, a[1]] or blocked[a[0], a[1] + dc])
 
 
 def _cell_text(cell: tuple[int, int]) -> str:

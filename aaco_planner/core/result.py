@@ -74,6 +74,8 @@ class PlanResult:
         Wall time of the cost-to-go field from the goal [s].
     shortcut_fell_back : bool
         ``shortcut='optimal'`` hit its work cap and used greedy shortcuts.
+    reused : bool
+        The plan reused cached state of its goal (a :class:`Planner` replan).
 
     """
 
@@ -104,3 +106,4 @@ class PlanResult:
     ants_arrived: int = 0
     time_field_s: float = 0.0
     shortcut_fell_back: bool = False
+    reused: bool = False
