@@ -1,8 +1,7 @@
-"""Tests of aaco_planner.core.astar: Moving AI optima, corner rule, a Dijkstra oracle."""
+"""Tests of aaco_planner.core.astar: Moving AI optima, corner rule, the pure-Python oracles."""
 
 from __future__ import annotations
 
-import heapq
 import math
 from pathlib import Path
 import time
@@ -11,49 +10,19 @@ import numpy as np
 import pytest
 
 from aaco_planner.core.astar import astar, NEIGHBOUR_OFFSETS, path_length, STEP_COSTS
-from aaco_planner.core.errors import NoPathError, PlanningError
+from aaco_planner.core.errors import NoPathError, PlanningCancelledError, PlanningError
+from aaco_planner.core.errors import PlanningTimeoutError
+from aaco_planner.core.stop import CANCELLED, OUT_OF_TIME, StopSignal
+from oracle_search import oracle_astar, path_cost, reference_dijkstra
 
 MOVINGAI = Path(__file__).resolve().parents[2] / 'shared' / 'maps' / 'movingai'
 SCEN_FILES = sorted(MOVINGAI.glob('*.scen')) if MOVINGAI.is_dir() else []
 SQRT2 = math.sqrt(2.0)
 
 
-def dijkstra(blocked: np.ndarray, start, goal, connectivity: int = 8) -> float:
-    """
-    Return the optimum over 8 or 16 moves, ``inf`` when unreachable.
-
-    A move is allowed when every cell it touches is free: for 8 moves that is
-    the no-corner-cutting rule, for 16 each knight move's two crossed cells.
-    """
-    from aaco_planner.core.line_of_sight import touched_cells
-
-    reach = 1 if connectivity == 8 else 2
-    moves = [(dr, dc) for dr in range(-reach, reach + 1) for dc in range(-reach, reach + 1)
-             if (dr or dc) and math.gcd(abs(dr), abs(dc)) == 1]
-    assert len(moves) == connectivity
-    touched = {move: touched_cells((0, 0), move) for move in moves}
-    height, width = blocked.shape
-    dist = {tuple(start): 0.0}
-    heap = [(0.0, tuple(start))]
-    done = set()
-    while heap:
-        d, (r, c) = heapq.heappop(heap)
-        if (r, c) in done:
-            continue
-        done.add((r, c))
-        if (r, c) == tuple(goal):
-            return d
-        for dr, dc in moves:
-            nr, nc = r + dr, c + dc
-            if not (0 <= nr < height and 0 <= nc < width):
-                continue
-            if any(blocked[r + tr, c + tc] for tr, tc in touched[(dr, dc)]):
-                continue
-            nd = d + math.hypot(dr, dc)
-            if nd < dist.get((nr, nc), math.inf):
-                dist[(nr, nc)] = nd
-                heapq.heappush(heap, (nd, (nr, nc)))
-    return math.inf
+def dijkstra(blocked: np.ndarray, start, goal, connectivity: int = 8, **cost) -> float:
+    """Return the optimum from the plain reference Dijkstra, ``inf`` when unreachable."""
+    return float(reference_dijkstra(blocked, start, connectivity=connectivity, **cost)[goal])
 
 
 def assert_valid_path(blocked, cells, start, goal, length):
@@ -134,7 +103,7 @@ def test_deadline_in_the_past():
     blocked = np.zeros((120, 120), dtype=bool)
     blocked[1::4, :-1] = True
     blocked[3::4, 1:] = True
-    with pytest.raises(NoPathError, match='time'):
+    with pytest.raises(PlanningTimeoutError, match='time'):
         astar(blocked, (0, 0), (119, 0), deadline=time.perf_counter() - 1.0)
     cells, length = astar(blocked, (0, 0), (119, 0))
     assert length > 119 * 30
@@ -257,3 +226,173 @@ def test_16_connected_refuses_a_knight_move_over_a_blocked_cell():
 def test_connectivity_other_than_8_or_16_is_refused():
     with pytest.raises(ValueError, match='8 or 16'):
         astar(np.zeros((3, 3), bool), (0, 0), (2, 2), connectivity=4)
+
+
+# ---------------------------------------------------------------------------
+# The compiled kernel against the pure-Python oracles
+
+
+def random_case(seed: int):
+    """Return a random map, a random cost layer in [0, 1) and its free cells."""
+    rng = np.random.default_rng(seed)
+    height, width = (int(v) for v in rng.integers(2, 24, size=2))
+    blocked = rng.random((height, width)) < rng.uniform(0.0, 0.4)
+    cost = rng.random((height, width)).astype(np.float32) * np.float32(0.999)
+    return rng, blocked, cost, np.argwhere(~blocked)
+
+
+@pytest.mark.parametrize('connectivity', [8, 16])
+@pytest.mark.parametrize('seed', range(25))
+def test_cost_equals_the_old_astar(seed, connectivity):
+    rng, blocked, _, free = random_case(1000 + seed)
+    if len(free) < 2:
+        pytest.skip('no free cells')
+    for _ in range(6):
+        s, g = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2))
+        try:
+            _, expected = oracle_astar(blocked, s, g, connectivity=connectivity)
+        except NoPathError:
+            with pytest.raises(NoPathError):
+                astar(blocked, s, g, connectivity=connectivity)
+            continue
+        cells, cost = astar(blocked, s, g, connectivity=connectivity)
+        assert cost == pytest.approx(expected, abs=1e-9)
+        assert_valid_path(blocked, cells, s, g, path_length(cells))
+
+
+@pytest.mark.parametrize('connectivity', [8, 16])
+@pytest.mark.parametrize('seed', range(20))
+def test_cost_layer_optimal_against_dijkstra(seed, connectivity):
+    """With a cost layer the cost is the reference optimum and never below the length-only one."""
+    rng, blocked, cell_cost, free = random_case(2000 + seed)
+    if len(free) < 2:
+        pytest.skip('no free cells')
+    weight = float(rng.choice([0.5, 3.0, 10.0]))
+    for _ in range(5):
+        s, g = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2))
+        best = dijkstra(blocked, s, g, connectivity, cell_cost=cell_cost, cost_weight=weight)
+        if math.isinf(best):
+            with pytest.raises(NoPathError):
+                astar(blocked, s, g, connectivity=connectivity, cell_cost=cell_cost,
+                      cost_weight=weight)
+            continue
+        cells, cost = astar(blocked, s, g, connectivity=connectivity, cell_cost=cell_cost,
+                            cost_weight=weight)
+        assert cost == pytest.approx(best, rel=1e-9)
+        assert cost >= astar(blocked, s, g, connectivity=connectivity)[1] - 1e-9
+        assert_valid_path(blocked, cells, s, g, path_length(cells))
+        if connectivity == 8:
+            # The cells carry the cost: no hidden moves.
+            assert cost == pytest.approx(path_cost(cells, cell_cost=cell_cost,
+                                                   cost_weight=weight), rel=1e-9)
+
+
+def test_cost_weight_zero_is_the_length_only_search():
+    blocked = np.zeros((30, 40), bool)
+    blocked[5:25, 10] = blocked[5:25, 25] = True
+    for connectivity in (8, 16):
+        plain = astar(blocked, (0, 0), (29, 39), connectivity=connectivity)
+        zero = astar(blocked, (0, 0), (29, 39), connectivity=connectivity,
+                     cell_cost=np.ones((30, 40), np.float32) * 0.5, cost_weight=0.0)
+        assert np.array_equal(plain[0], zero[0]) and plain[1] == zero[1]
+
+
+def test_cost_layer_moves_the_path_off_a_costly_band():
+    blocked = np.zeros((9, 20), bool)
+    cell_cost = np.zeros((9, 20), np.float32)
+    cell_cost[3:6, :] = 0.9   # a band across the middle rows
+    cells, cost = astar(blocked, (4, 0), (4, 19))
+    assert set(cells[:, 0].tolist()) == {4}
+    cells, cost = astar(blocked, (4, 0), (4, 19), cell_cost=cell_cost, cost_weight=20.0)
+    assert (cells[:, 0] < 3).any() or (cells[:, 0] > 5).any()
+    assert cost == pytest.approx(dijkstra(blocked, (4, 0), (4, 19), cell_cost=cell_cost,
+                                          cost_weight=20.0))
+
+
+def test_bad_cost_layer_is_refused():
+    blocked = np.zeros((3, 3), bool)
+    with pytest.raises(ValueError, match='shape'):
+        astar(blocked, (0, 0), (2, 2), cell_cost=np.zeros((2, 3)), cost_weight=1.0)
+    with pytest.raises(ValueError, match=r'\[0, 1\)'):
+        astar(blocked, (0, 0), (2, 2), cell_cost=np.ones((3, 3)), cost_weight=1.0)
+    with pytest.raises(ValueError, match='cost_weight'):
+        astar(blocked, (0, 0), (2, 2), cell_cost=np.zeros((3, 3)), cost_weight=-1.0)
+
+
+def test_endpoints_outside_the_grid_raise():
+    with pytest.raises(NoPathError):
+        astar(np.zeros((3, 3), bool), (0, 0), (3, 0))
+    with pytest.raises(NoPathError):
+        astar(np.zeros((3, 3), bool), (-1, 0), (2, 2))
+
+
+# ---------------------------------------------------------------------------
+# Stopping
+
+
+def serpentine() -> np.ndarray:
+    """Return a map whose only path winds through far more than 1024 cells."""
+    blocked = np.zeros((120, 120), dtype=bool)
+    blocked[1::4, :-1] = True
+    blocked[3::4, 1:] = True
+    return blocked
+
+
+@pytest.mark.parametrize('connectivity', [8, 16])
+@pytest.mark.parametrize('value, error', [(CANCELLED, PlanningCancelledError),
+                                          (OUT_OF_TIME, PlanningTimeoutError)])
+def test_stop_flag_set_by_hand(value, error, connectivity):
+    signal = StopSignal()
+    signal.flag[0] = value
+    with pytest.raises(error) as info:
+        astar(serpentine(), (0, 0), (119, 0), connectivity=connectivity, stop=signal)
+    assert info.value.code == ('cancelled' if value == CANCELLED else 'timeout')
+    signal.flag[0] = 0
+    cells, length = astar(serpentine(), (0, 0), (119, 0), connectivity=connectivity,
+                          stop=signal)
+    assert length > 119 * 30
+
+
+def test_should_stop_still_cancels():
+    with pytest.raises(PlanningCancelledError):
+        astar(serpentine(), (0, 0), (119, 0), should_stop=lambda: True)
+    cells, length = astar(serpentine(), (0, 0), (119, 0), should_stop=lambda: False,
+                          deadline=time.perf_counter() + 60.0)
+    assert length > 119 * 30
+
+
+def test_flag_raised_while_the_kernel_runs():
+    """A flag set from another thread mid-search stops it (the kernel releases the GIL)."""
+    import threading
+    blocked = np.zeros((1500, 1500), dtype=bool)
+    blocked[1::4, :-1] = True
+    blocked[3::4, 1:] = True
+    signal = StopSignal()
+    timer = threading.Timer(0.02, lambda: signal.flag.__setitem__(0, CANCELLED))
+    timer.start()
+    try:
+        with pytest.raises(PlanningCancelledError, match='expansions'):
+            astar(blocked, (0, 0), (1499, 0), stop=signal)
+    finally:
+        timer.cancel()
+
+
+# ---------------------------------------------------------------------------
+# A real map
+
+NAV2_WAREHOUSE = (Path(__file__).resolve().parents[2] / 'shared' / 'maps' / 'ros'
+                  / 'nav2_bringup' / 'warehouse.yaml')
+
+
+@pytest.mark.skipif(not NAV2_WAREHOUSE.is_file(), reason='shared Nav2 maps not present')
+@pytest.mark.parametrize('connectivity', [8, 16])
+def test_nav2_warehouse_equals_the_old_astar(connectivity):
+    from aaco_planner.core.inflation import inflate
+    from aaco_planner.core.maps import load_map_server_yaml
+    blocked = inflate(load_map_server_yaml(NAV2_WAREHOUSE).to_grid(), 0.3).blocked
+    start, goal = (18, 175), (1087, 786)
+    assert not blocked[start] and not blocked[goal]
+    _, expected = oracle_astar(blocked, start, goal, connectivity=connectivity)
+    cells, cost = astar(blocked, start, goal, connectivity=connectivity)
+    assert cost == pytest.approx(expected, abs=1e-6)
+    assert_valid_path(blocked, cells, start, goal, path_length(cells))

@@ -1,68 +1,255 @@
 """
-A* on a blocked mask: 8-connected (the paper's), or 16-connected (ours).
+A* on a blocked mask: 8-connected (the paper's), or 16-connected (ours); compiled.
 
-Moves go to the 8 neighbours at cost 1 (straight) or sqrt(2) (diagonal); a
-diagonal move needs both orthogonal cells it squeezes between to be free (no
-corner cutting, the Moving AI rule).  The heuristic is the octile distance,
-which is admissible and consistent for these costs, so the returned path is
-optimal.
+The moves and their rules are those of :mod:`.moves`: straight steps at cost 1,
+diagonals at sqrt(2) only when both side cells are free (no corner cutting, the
+Moving AI rule), and with ``connectivity=16`` knight moves at sqrt(5) only when
+both cells they cross are free.  16-connected paths follow straight lines more
+closely, which leaves smoothing better places to cut; they are returned
+rasterised to 8-connected cells so the colony can use them.
 
-With ``connectivity=16`` the 8 knight moves (1, 2) at cost sqrt(5) are added,
-each allowed when the two cells it crosses are free (so every move passes the
-exact line-of-sight test).  Its paths follow straight lines more closely,
-which leaves smoothing better places to cut; they are returned rasterised to
-8-connected cells so the colony can use them.
+An optional cost layer scales each step by ``1 + cost_weight * mean cost`` of
+its two end cells (see :mod:`.moves`).  The heuristic is the obstacle-free
+distance over the same moves (octile for 8, its knight-move analogue for 16),
+admissible and consistent because every step costs at least its length, so
+the returned path is optimal.
+
+The search is one numba kernel (:func:`_astar_kernel`) over a flat padded grid
+with a binary heap of flat arrays; it releases the GIL and reads a stop flag
+(:class:`.stop.StopSignal`) every 1024 expansions.
 """
 
 from __future__ import annotations
 
-import heapq
-from itertools import count
-import math
-import time
+import contextlib
 from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import NoPathError, PlanningCancelledError
+from .errors import NoPathError, PlanningCancelledError, PlanningTimeoutError
+from .jit import kernel, register_warm_up
+from .moves import CONNECTIVITIES, move_table, NEIGHBOUR_OFFSETS, path_length, SQRT2, SQRT5
+from .moves import STEP_COSTS
+from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
 __all__ = ['astar', 'path_length', 'CONNECTIVITIES', 'NEIGHBOUR_OFFSETS', 'STEP_COSTS']
 
-SQRT2 = math.sqrt(2.0)
-SQRT5 = math.sqrt(5.0)
-CONNECTIVITIES = (8, 16)
-
-#: ``(d_row, d_col)`` of the 8 moves: 4 straight, then 4 diagonal.
-NEIGHBOUR_OFFSETS = np.array([(-1, 0), (1, 0), (0, -1), (0, 1),
-                              (-1, -1), (-1, 1), (1, -1), (1, 1)], dtype=np.int64)
-#: Cost of each move in :data:`NEIGHBOUR_OFFSETS` [cells].
-STEP_COSTS = np.array([1.0] * 4 + [SQRT2] * 4)
+#: Kernel status codes (1 and 2 are the stop flag's values).
+_FOUND, _NO_PATH = 0, 3
+#: Expansions between two reads of the stop flag (a power of two, minus one).
+_POLL_MASK = 1023
 
 
-def path_length(cells: NDArray[np.integer]) -> float:
-    """Return the Euclidean length of a polyline of ``(row, col)`` cells [cells]."""
-    cells = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
-    if len(cells) < 2:
-        return 0.0
-    return float(np.hypot(*np.diff(cells, axis=0).T).sum())
+@kernel
+def _sift_up(heap_f, heap_h, heap_node, i):
+    """Move heap entry ``i`` up to its place; order by f, then by h (nearer the goal first)."""
+    f, h, node = heap_f[i], heap_h[i], heap_node[i]
+    while i > 0:
+        p = (i - 1) >> 1
+        if f < heap_f[p] or (f == heap_f[p] and h < heap_h[p]):
+            heap_f[i], heap_h[i], heap_node[i] = heap_f[p], heap_h[p], heap_node[p]
+            i = p
+        else:
+            break
+    heap_f[i], heap_h[i], heap_node[i] = f, h, node
 
 
-def _poll(expansions: int, deadline: float | None,
-          should_stop: Callable[[], bool] | None) -> None:
-    """Raise when the deadline has passed or a stop was requested."""
-    if deadline is not None and time.perf_counter() > deadline:
-        raise NoPathError(f'A* ran out of time after {expansions} expansions')
-    if should_stop is not None and should_stop():
-        raise PlanningCancelledError(f'A* cancelled after {expansions} expansions')
+@kernel
+def _sift_down(heap_f, heap_h, heap_node, size):
+    """Move the root entry down to its place in a heap of ``size`` entries."""
+    i = 0
+    f, h, node = heap_f[0], heap_h[0], heap_node[0]
+    while True:
+        c = 2 * i + 1
+        if c >= size:
+            break
+        r = c + 1
+        if r < size and (heap_f[r] < heap_f[c] or (heap_f[r] == heap_f[c]
+                                                   and heap_h[r] < heap_h[c])):
+            c = r
+        if heap_f[c] < f or (heap_f[c] == f and heap_h[c] < h):
+            heap_f[i], heap_h[i], heap_node[i] = heap_f[c], heap_h[c], heap_node[c]
+            i = c
+        else:
+            break
+    heap_f[i], heap_h[i], heap_node[i] = f, h, node
+
+
+@kernel
+def _heuristic(node, goal_row, goal_col, stride, knight):
+    """Obstacle-free distance from flat ``node`` to the goal over 8 (or 16) moves [cells]."""
+    dr = abs(node // stride - goal_row)
+    dc = abs(node % stride - goal_col)
+    lo, hi = (dr, dc) if dr < dc else (dc, dr)
+    if not knight:
+        return hi + (SQRT2 - 1.0) * lo
+    # Knight moves while the offset is at least twice as long one way, then diagonals.
+    if 2 * lo <= hi:
+        return lo * SQRT5 + (hi - 2 * lo)
+    return (hi - lo) * SQRT5 + (2 * lo - hi) * SQRT2
+
+
+@kernel
+def _astar_kernel(free, cost, cost_weight, start, goal, stride,
+                  offsets, lengths, cross_a, cross_b, flag):
+    """
+    Search the flat padded grid ``free`` from ``start`` to ``goal``.
+
+    Returns ``(status, flat_cells, cost, expansions)``: status 0 found, 1
+    cancelled, 2 out of time, 3 no path; ``flat_cells`` from start to goal,
+    knight moves rasterised to 8-connected steps.
+    """
+    n_cells = free.size
+    n_moves = offsets.size
+    knight = n_moves > 8
+    weighted = cost_weight > 0.0
+    g = np.full(n_cells, np.inf)
+    parent = np.full(n_cells, -1, dtype=np.int32)
+    closed = np.zeros(n_cells, dtype=np.bool_)
+    goal_row, goal_col = goal // stride, goal % stride
+    capacity = 4096
+    heap_f = np.empty(capacity)
+    heap_h = np.empty(capacity)
+    heap_node = np.empty(capacity, dtype=np.int32)
+    h0 = _heuristic(start, goal_row, goal_col, stride, knight)
+    heap_f[0], heap_h[0], heap_node[0] = h0, h0, start
+    size = 1
+    g[start] = 0.0
+    expansions = 0
+    status = _NO_PATH
+    while size > 0:
+        cur = heap_node[0]
+        size -= 1
+        if size > 0:
+            heap_f[0], heap_h[0], heap_node[0] = heap_f[size], heap_h[size], heap_node[size]
+            _sift_down(heap_f, heap_h, heap_node, size)
+        if closed[cur]:
+            continue  # a stale entry of a cell closed already
+        if cur == goal:
+            status = _FOUND
+            break
+        if (expansions & _POLL_MASK) == 0 and flag[0] != 0:
+            status = flag[0]
+            break
+        closed[cur] = True
+        expansions += 1
+        g_cur = g[cur]
+        cost_cur = cost[cur] if weighted else 0.0
+        for m in range(n_moves):
+            nxt = cur + offsets[m]
+            if closed[nxt] or not free[nxt] or not free[cur + cross_a[m]] \
+                    or not free[cur + cross_b[m]]:
+                continue
+            step = lengths[m]
+            if weighted:
+                step *= 1.0 + cost_weight * 0.5 * (cost_cur + cost[nxt])
+            g_new = g_cur + step
+            if g_new < g[nxt]:
+                g[nxt] = g_new
+                parent[nxt] = cur
+                h = _heuristic(nxt, goal_row, goal_col, stride, knight)
+                if size == capacity:
+                    capacity *= 2
+                    grown_f = np.empty(capacity)
+                    grown_h = np.empty(capacity)
+                    grown_node = np.empty(capacity, dtype=np.int32)
+                    grown_f[:size] = heap_f[:size]
+                    grown_h[:size] = heap_h[:size]
+                    grown_node[:size] = heap_node[:size]
+                    heap_f, heap_h, heap_node = grown_f, grown_h, grown_node
+                heap_f[size], heap_h[size], heap_node[size] = g_new + h, h, nxt
+                _sift_up(heap_f, heap_h, heap_node, size)
+                size += 1
+    if status != _FOUND:
+        return status, np.empty(0, dtype=np.int64), np.inf, expansions
+    n_nodes = 1
+    node = goal
+    while parent[node] != -1:
+        node = parent[node]
+        n_nodes += 1
+    # Walking back from the goal; a knight move adds at most two cells.
+    chain = np.empty(3 * n_nodes, dtype=np.int64)
+    chain[0] = goal
+    k = 1
+    node = goal
+    while parent[node] != -1:
+        prev = np.int64(parent[node])
+        if knight:
+            diff = node - prev
+            for m in range(8, n_moves):
+                if offsets[m] == diff:
+                    a, b = cross_a[m], cross_b[m]
+                    # A straight and a diagonal step where the diagonal's other side
+                    # cell is free too, else three straight steps through both.
+                    if free[node - (b - a)]:
+                        chain[k] = prev + a
+                        k += 1
+                    elif free[prev + (b - a)]:
+                        chain[k] = prev + b
+                        k += 1
+                    else:
+                        chain[k] = prev + b
+                        chain[k + 1] = prev + a
+                        k += 2
+                    break
+        chain[k] = prev
+        k += 1
+        node = prev
+    return status, chain[:k][::-1].copy(), g[goal], expansions
+
+
+def _inside_and_free(blocked: NDArray[np.bool_], cell) -> bool:
+    """Tell whether ``cell`` lies in the grid and is free."""
+    row, col = int(cell[0]), int(cell[1])
+    height, width = blocked.shape
+    return 0 <= row < height and 0 <= col < width and not blocked[row, col]
+
+
+def _padded_cost(cell_cost, cost_weight: float, shape: tuple[int, int],
+                 pad: int) -> tuple[NDArray[np.float32], float]:
+    """Return the flat padded cost layer and the weight the kernels use (0: no layer)."""
+    cost_weight = float(cost_weight)
+    if not np.isfinite(cost_weight) or cost_weight < 0.0:
+        raise ValueError(f'cost_weight must be finite and >= 0, got {cost_weight!r}')
+    if cell_cost is None or cost_weight == 0.0:
+        return np.zeros(1, dtype=np.float32), 0.0
+    cell_cost = np.asarray(cell_cost)
+    if cell_cost.shape != shape:
+        raise ValueError(f'cell_cost has shape {cell_cost.shape}, the grid {shape}')
+    if not (np.all(cell_cost >= 0.0) and np.all(cell_cost < 1.0)):
+        raise ValueError('cell_cost must lie in [0, 1)')
+    padded = np.zeros((shape[0] + 2 * pad, shape[1] + 2 * pad), dtype=np.float32)
+    padded[pad:pad + shape[0], pad:pad + shape[1]] = cell_cost
+    return padded.ravel(), cost_weight
+
+
+def _stop_context(stop: StopSignal | None, should_stop, deadline):
+    """Return ``(context manager, stop signal or None)`` for the old keyword arguments."""
+    if stop is not None or (should_stop is None and deadline is None):
+        return contextlib.nullcontext(), stop
+    signal = StopSignal(should_stop, None if deadline is None else (lambda: deadline))
+    return signal, signal
+
+
+def _raise_stopped(status: int, what: str, progress: str = '') -> None:
+    """Raise the error of a kernel stopped by the flag (``progress``: how far it got)."""
+    after = f' after {progress}' if progress else ''
+    if status == CANCELLED:
+        raise PlanningCancelledError(f'{what} cancelled{after}')
+    if status == OUT_OF_TIME:
+        raise PlanningTimeoutError(f'{what} ran out of time{after}')
 
 
 def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int], *,
-          deadline: float | None = None,
+          connectivity: int = 8,
+          stop: StopSignal | None = None,
+          cell_cost: NDArray[np.floating] | None = None,
+          cost_weight: float = 0.0,
           should_stop: Callable[[], bool] | None = None,
-          connectivity: int = 8) -> tuple[NDArray[np.intp], float]:
+          deadline: float | None = None) -> tuple[NDArray[np.intp], float]:
     """
-    Find a shortest 8-connected (or 16-connected) path without corner cutting.
+    Find a cheapest 8-connected (or 16-connected) path without corner cutting.
 
     Parameters
     ----------
@@ -70,36 +257,44 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
         True where blocked.  Not modified.
     start, goal : tuple of int
         ``(row, col)`` cells, inside the grid and free.
-    deadline : float, optional
-        A ``time.perf_counter()`` value; past it the search gives up with
-        :class:`NoPathError` (checked every few thousand expansions).
-    should_stop : callable, optional
-        Polled every few thousand expansions; when it returns True the search
-        stops with :class:`PlanningCancelledError`.
     connectivity : {8, 16}
         8 (the paper's moves) or 16 (knight moves too; see the module notes).
+    stop : StopSignal, optional
+        Its flag is read every 1024 expansions; the caller runs it (``with``).
+    cell_cost : ndarray of float, shape (H, W), optional
+        A cost per cell in [0, 1); a step of length L from a to b costs
+        ``L * (1 + cost_weight * (cell_cost[a] + cell_cost[b]) / 2)``.
+    cost_weight : float
+        Weight of ``cell_cost`` (>= 0; 0 gives the length-only search).
+    should_stop : callable, optional
+        Kept for older callers: wrapped with ``deadline`` in a
+        :class:`StopSignal` when ``stop`` is not given.
+    deadline : float, optional
+        A ``time.perf_counter()`` value after which the search gives up; as
+        ``should_stop``.
 
     Returns
     -------
     cells : ndarray of intp, shape (N, 2)
         ``(row, col)`` from start to goal, both included; 8-connected steps
-        (a knight move is returned as the three straight steps through the
-        two cells it crosses).
-    length : float
-        Path cost [cells] over the moves searched (for 16: knight moves at
-        sqrt(5), so at most the rasterised cells' length).
+        (a knight move is returned as the two or three steps through the two
+        cells it crosses).
+    cost : float
+        Path cost over the moves searched [cells]: the length when there is
+        no cost layer (for 16: knight moves at sqrt(5), so at most the
+        rasterised cells' length).
 
     Raises
     ------
     NoPathError
-        When the goal cannot be reached (or the deadline passed).
-
-    Notes
-    -----
-    The open set is a binary heap of ``(f, h, counter, cell)`` with lazy
-    deletion: ties on f go to the cell nearer the goal, then first-in
-    first-out by the counter, so cells are never compared.  The grid is
-    padded with a blocked border so the inner loop needs no bounds checks.
+        When start or goal is outside the grid or blocked, or the goal cannot
+        be reached.
+    PlanningCancelledError
+        When the stop flag says cancelled.
+    PlanningTimeoutError
+        When the stop flag says out of time.
+    ValueError
+        For a connectivity other than 8 or 16 or a bad cost layer.
 
     Examples
     --------
@@ -109,174 +304,44 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     (2.8284, 3)
 
     """
-    if connectivity == 16:
-        return _astar16(np.asarray(blocked, dtype=bool), start, goal, deadline, should_stop)
-    if connectivity != 8:
+    if connectivity not in CONNECTIVITIES:
         raise ValueError(f'connectivity must be 8 or 16, got {connectivity!r}')
     blocked = np.asarray(blocked, dtype=bool)
+    if not (_inside_and_free(blocked, start) and _inside_and_free(blocked, goal)):
+        raise NoPathError(f'start {tuple(start)} or goal {tuple(goal)} is outside the grid '
+                          'or blocked')
     height, width = blocked.shape
-    stride = width + 2
-    padded = np.ones((height + 2, stride), dtype=bool)
-    padded[1:-1, 1:-1] = blocked
-    free = (~padded).ravel().tolist()
-    s = (start[0] + 1) * stride + start[1] + 1
-    g_idx = (goal[0] + 1) * stride + goal[1] + 1
-    if not (free[s] and free[g_idx]):
-        raise NoPathError(f'start {tuple(start)} or goal {tuple(goal)} is blocked')
-    goal_row, goal_col = divmod(g_idx, stride)
-    n, e, w, so = -stride, 1, -1, stride
-    straight = (n, so, w, e)
-    # (offset, side_a, side_b): a diagonal needs both side cells free.
-    diagonal = ((n + w, n, w), (n + e, n, e), (so + w, so, w), (so + e, so, e))
-    diag_gain = SQRT2 - 2.0
-    inf = math.inf
-    size = len(free)
-    # Flat lists, not dicts: indexing is the inner loop's main cost.
-    g_cost = [inf] * size
-    g_cost[s] = 0.0
-    parent = [-1] * size
-    # free and not yet closed; `free` itself stays as it is for the corner rule.
-    open_ok = free[:]
-    tie = count()
-    row, col = divmod(s, stride)
-    dr, dc = abs(row - goal_row), abs(col - goal_col)
-    h0 = dr + dc + diag_gain * min(dr, dc)
-    open_heap = [(h0, h0, next(tie), s)]
-    heappush, heappop = heapq.heappush, heapq.heappop
-    expansions = 0
-    while open_heap:
-        _, _, _, cur = heappop(open_heap)
-        if not open_ok[cur]:
-            continue  # a stale entry of a closed cell
-        if cur == g_idx:
-            break
-        open_ok[cur] = False
-        expansions += 1
-        if not expansions & 4095:
-            _poll(expansions, deadline, should_stop)
-        g_cur = g_cost[cur]
-        g_straight = g_cur + 1.0
-        g_diagonal = g_cur + SQRT2
-        # Two loops, not one over (offset, cost, sides): this is the hot loop, and the
-        # straight moves then skip the corner check and the tuple unpacking.
-        for off in straight:
-            nxt = cur + off
-            if open_ok[nxt] and g_straight < g_cost[nxt]:
-                g_cost[nxt] = g_straight
-                parent[nxt] = cur
-                row, col = divmod(nxt, stride)
-                dr = row - goal_row if row > goal_row else goal_row - row
-                dc = col - goal_col if col > goal_col else goal_col - col
-                h = dr + dc + diag_gain * (dr if dr < dc else dc)
-                heappush(open_heap, (g_straight + h, h, next(tie), nxt))
-        for off, side_a, side_b in diagonal:
-            nxt = cur + off
-            if open_ok[nxt] and g_diagonal < g_cost[nxt] and free[cur + side_a] \
-                    and free[cur + side_b]:
-                g_cost[nxt] = g_diagonal
-                parent[nxt] = cur
-                row, col = divmod(nxt, stride)
-                dr = row - goal_row if row > goal_row else goal_row - row
-                dc = col - goal_col if col > goal_col else goal_col - col
-                h = dr + dc + diag_gain * (dr if dr < dc else dc)
-                heappush(open_heap, (g_diagonal + h, h, next(tie), nxt))
-    else:
-        raise NoPathError(f'no 8-connected path from {tuple(start)} to {tuple(goal)} '
-                          f'({expansions} cells searched)')
-    chain = []
-    node = g_idx
-    while node != -1:
-        chain.append(node)
-        node = parent[node]
-    chain.reverse()
-    flat = np.array(chain, dtype=np.intp)
-    cells = np.stack([flat // stride - 1, flat % stride - 1], axis=1)
-    return cells, float(g_cost[g_idx])
-
-
-def _astar16(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int],
-             deadline: float | None,
-             should_stop: Callable[[], bool] | None) -> tuple[NDArray[np.intp], float]:
-    """16-connected A*; see :func:`astar` (not its hot path, so one generic move loop)."""
-    height, width = blocked.shape
-    pad = 2  # knight moves reach two cells out
+    pad = 1 if connectivity == 8 else 2  # knight moves reach two cells out
     stride = width + 2 * pad
-    padded = np.ones((height + 2 * pad, stride), dtype=bool)
-    padded[pad:-pad, pad:-pad] = blocked
-    free = (~padded).ravel().tolist()
-    s = (start[0] + pad) * stride + start[1] + pad
-    g_idx = (goal[0] + pad) * stride + goal[1] + pad
-    if not (free[s] and free[g_idx]):
-        raise NoPathError(f'start {tuple(start)} or goal {tuple(goal)} is blocked')
-    # Heuristic: the obstacle-free 16-connected distance (a metric, so consistent):
-    # knight moves while the offset is at least twice as long one way, then diagonals.
-    rows, cols = np.divmod(np.arange(padded.size), stride)
-    d_row = np.abs(rows - (goal[0] + pad))
-    d_col = np.abs(cols - (goal[1] + pad))
-    lo, hi = np.minimum(d_row, d_col), np.maximum(d_row, d_col)
-    h_all = np.where(2 * lo <= hi, lo * SQRT5 + (hi - 2 * lo),
-                     (hi - lo) * SQRT5 + (2 * lo - hi) * SQRT2).tolist()
-    # (offset, cost, crossed cell a, crossed cell b); a straight move crosses nothing,
-    # written as the cell itself (free).
-    moves = []
-    for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
-        moves.append((dr * stride + dc, 1.0, 0, 0))
-    for dr in (-1, 1):
-        for dc in (-1, 1):
-            moves.append((dr * stride + dc, SQRT2, dr * stride, dc))
-            # (dr, 2 dc) crosses (0, dc) then (dr, dc); (2 dr, dc) crosses (dr, 0), (dr, dc).
-            moves.append((dr * stride + 2 * dc, SQRT5, dc, dr * stride + dc))
-            moves.append((2 * dr * stride + dc, SQRT5, dr * stride, dr * stride + dc))
-    inf = math.inf
-    g_cost = [inf] * len(free)
-    g_cost[s] = 0.0
-    parent = [-1] * len(free)
-    open_ok = free[:]
-    tie = count()
-    open_heap = [(h_all[s], h_all[s], next(tie), s)]
-    heappush, heappop = heapq.heappush, heapq.heappop
-    expansions = 0
-    while open_heap:
-        _, _, _, cur = heappop(open_heap)
-        if not open_ok[cur]:
-            continue
-        if cur == g_idx:
-            break
-        open_ok[cur] = False
-        expansions += 1
-        if not expansions & 4095:
-            _poll(expansions, deadline, should_stop)
-        g_cur = g_cost[cur]
-        for off, cost, cross_a, cross_b in moves:
-            nxt = cur + off
-            g_new = g_cur + cost
-            if open_ok[nxt] and g_new < g_cost[nxt] and free[cur + cross_a] \
-                    and free[cur + cross_b]:
-                g_cost[nxt] = g_new
-                parent[nxt] = cur
-                h = h_all[nxt]
-                heappush(open_heap, (g_new + h, h, next(tie), nxt))
-    else:
-        raise NoPathError(f'no 16-connected path from {tuple(start)} to {tuple(goal)} '
-                          f'({expansions} cells searched)')
-    crossed = {off: (a, b) for off, cost, a, b in moves if cost == SQRT5}
-    chain = [g_idx]
-    while parent[chain[-1]] != -1:
-        node = chain[-1]
-        prev = parent[node]
-        if node - prev in crossed:
-            # As 8-connected steps: a straight and a diagonal step where the diagonal's
-            # other side cell is free too, else three straight steps through both
-            # crossed cells.  Walking back, so the cells go in reverse.
-            a, b = crossed[node - prev]
-            if free[node - (b - a)]:
-                chain.append(prev + a)
-            elif free[prev + (b - a)]:
-                chain.append(prev + b)
-            else:
-                chain += [prev + b, prev + a]
-        chain.append(prev)
-    chain.reverse()
-    flat = np.array(chain, dtype=np.intp)
-    cells = np.stack([flat // stride - pad, flat % stride - pad], axis=1)
-    return cells, float(g_cost[g_idx])
+    free = np.zeros((height + 2 * pad, stride), dtype=bool)
+    free[pad:pad + height, pad:pad + width] = ~blocked
+    cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, pad)
+    offsets, lengths, cross_a, cross_b = move_table(connectivity, stride)
+    s = (int(start[0]) + pad) * stride + int(start[1]) + pad
+    t = (int(goal[0]) + pad) * stride + int(goal[1]) + pad
+    context, signal = _stop_context(stop, should_stop, deadline)
+    with context:
+        if signal is not None:
+            signal.poll()
+        flag = signal.flag if signal is not None else np.zeros(1, dtype=np.int8)
+        status, flat, total, expansions = _astar_kernel(
+            free.ravel(), cost, weight, np.int64(s), np.int64(t), np.int64(stride),
+            offsets, lengths, cross_a, cross_b, flag)
+    _raise_stopped(status, 'A*', f'{expansions} expansions')
+    if status != _FOUND:
+        raise NoPathError(f'no {connectivity}-connected path from {tuple(start)} to '
+                          f'{tuple(goal)} ({expansions} cells searched)')
+    cells = np.stack([flat // stride - pad, flat % stride - pad], axis=1).astype(np.intp)
+    return cells, float(total)
+
+
+@register_warm_up
+def _warm_up_astar() -> None:
+    """Compile the A* kernel (both move sets use one compiled version) on a 4x4 grid."""
+    blocked = np.zeros((4, 4), dtype=bool)
+    blocked[1, 1] = True
+    cost = np.full((4, 4), 0.25, dtype=np.float32)
+    for connectivity in CONNECTIVITIES:
+        astar(blocked, (0, 0), (3, 3), connectivity=connectivity)
+        astar(blocked, (0, 0), (3, 3), connectivity=connectivity, cell_cost=cost,
+              cost_weight=1.0)
