@@ -1,0 +1,319 @@
+"""
+The exact cost-to-go field from a goal, and the walk down it.
+
+:func:`cost_to_go` runs one Dijkstra from the goal over the 8-connected moves
+of :mod:`.moves` (no corner cutting), with the same symmetric step costs as
+:func:`.astar.astar`, so the value at a cell is the cost of the cheapest path
+from that cell to the goal.  The field does not depend on the start: it is the
+colony's heuristic and, walked down with :func:`descend`, the optimal path
+from any start.
+
+The queue is a ring of buckets one cost unit wide.  Every step costs at least
+1, so all cells in the lowest non-empty bucket are final and can be taken in
+any order: exact, with no heap.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import DTypeLike, NDArray
+
+from .astar import _padded_cost, _raise_stopped
+from .errors import NoPathError
+from .jit import kernel, register_warm_up
+from .moves import move_table, NEIGHBOUR_OFFSETS, STEP_COSTS
+from .stop import StopSignal
+
+__all__ = ['cost_to_go', 'descend']
+
+_NO_PATH = 3
+#: Cells between two reads of the stop flag (a power of two, minus one).
+_POLL_MASK = 1023
+
+
+@kernel
+def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_a, cross_b,
+                  flag):
+    """
+    Dijkstra from flat ``goal`` over the padded flat grid; return ``(status, dist)``.
+
+    ``nodes`` are the cells the search may use, ``free`` the cells the corner
+    rule looks at.  Status 0 done, 1 cancelled, 2 out of time.
+    """
+    n_cells = nodes.size
+    n_moves = offsets.size
+    weighted = cost_weight > 0.0
+    dist = np.full(n_cells, np.inf)
+    done = np.zeros(n_cells, dtype=np.bool_)
+    # A step costs in [1, max_step); a cell settled from bucket k lands in
+    # k + 1 ... k + 1 + int(max_step), so this many buckets never wrap onto live ones.
+    max_step = lengths.max() * (1.0 + cost_weight)
+    n_buckets = int(max_step) + 3
+    head = np.full(n_buckets, -1, dtype=np.int32)
+    capacity = 1 << 14
+    entry_node = np.empty(capacity, dtype=np.int32)
+    entry_next = np.empty(capacity, dtype=np.int32)
+    free_entry = -1  # recycled entries, so the pool stays the size of the frontier
+    used = 1
+    live = 1
+    entry_node[0], entry_next[0] = goal, -1
+    head[0] = 0
+    dist[goal] = 0.0
+    bucket = 0
+    settled = 0
+    while live > 0:
+        slot = bucket % n_buckets
+        e = head[slot]
+        if e == -1:
+            bucket += 1
+            continue
+        head[slot] = entry_next[e]
+        cur = np.int64(entry_node[e])
+        entry_next[e] = free_entry
+        free_entry = e
+        live -= 1
+        if done[cur]:
+            continue  # settled from an earlier entry
+        if (settled & _POLL_MASK) == 0 and flag[0] != 0:
+            return np.int64(flag[0]), dist
+        done[cur] = True
+        settled += 1
+        d_cur = dist[cur]
+        cost_cur = cost[cur] if weighted else 0.0
+        for m in range(n_moves):
+            nxt = cur + offsets[m]
+            if done[nxt] or not nodes[nxt] or not free[cur + cross_a[m]] \
+                    or not free[cur + cross_b[m]]:
+                continue
+            step = lengths[m]
+            if weighted:
+                step *= 1.0 + cost_weight * 0.5 * (cost_cur + cost[nxt])
+            d_new = d_cur + step
+            if d_new < dist[nxt]:
+                dist[nxt] = d_new
+                if free_entry != -1:
+                    e = free_entry
+                    free_entry = entry_next[e]
+                else:
+                    if used == capacity:
+                        capacity *= 2
+                        grown_node = np.empty(capacity, dtype=np.int32)
+                        grown_next = np.empty(capacity, dtype=np.int32)
+                        grown_node[:used] = entry_node[:used]
+                        grown_next[:used] = entry_next[:used]
+                        entry_node, entry_next = grown_node, grown_next
+                    e = used
+                    used += 1
+                slot = int(d_new) % n_buckets
+                entry_node[e] = nxt
+                entry_next[e] = head[slot]
+                head[slot] = e
+                live += 1
+    return np.int64(0), dist
+
+
+def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
+               stop: StopSignal | None = None,
+               cell_cost: NDArray[np.floating] | None = None,
+               cost_weight: float = 0.0,
+               node_mask: NDArray[np.bool_] | None = None,
+               dtype: DTypeLike = np.float64) -> NDArray[np.floating]:
+    """
+    Return the exact cost of the cheapest 8-connected path from every cell to ``goal``.
+
+    Parameters
+    ----------
+    blocked : ndarray of bool, shape (H, W)
+        True where blocked.  Not modified.
+    goal : tuple of int
+        ``(row, col)``, inside the grid, free and inside ``node_mask``.
+    stop : StopSignal, optional
+        Its flag is read every 1024 settled cells; the caller runs it (``with``).
+    cell_cost : ndarray of float, shape (H, W), optional
+        A cost per cell in [0, 1); steps cost as in :func:`.astar.astar`.
+    cost_weight : float
+        Weight of ``cell_cost`` (>= 0).
+    node_mask : ndarray of bool, shape (H, W), optional
+        The cells the search may use (e.g. a corridor); the corner rule still
+        looks at ``blocked`` only.
+    dtype : numpy dtype
+        Of the returned field (float32 halves a cached field's memory).
+
+    Returns
+    -------
+    ndarray, shape (H, W)
+        Cost to the goal [cells, weighted by the cost layer]; 0 at the goal,
+        ``inf`` where unreachable, blocked or outside ``node_mask``.
+
+    Raises
+    ------
+    NoPathError
+        When the goal is outside the grid, blocked or outside ``node_mask``.
+    PlanningCancelledError, PlanningTimeoutError
+        When the stop flag says so.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> field = cost_to_go(np.zeros((2, 3), bool), (0, 0))
+    >>> field.round(3).tolist()
+    [[0.0, 1.0, 2.0], [1.0, 1.414, 2.414]]
+
+    """
+    blocked = np.asarray(blocked, dtype=bool)
+    height, width = blocked.shape
+    nodes = ~blocked
+    if node_mask is not None:
+        node_mask = np.asarray(node_mask, dtype=bool)
+        if node_mask.shape != blocked.shape:
+            raise ValueError(f'node_mask has shape {node_mask.shape}, the grid '
+                             f'{blocked.shape}')
+        nodes &= node_mask
+    row, col = int(goal[0]), int(goal[1])
+    if not (0 <= row < height and 0 <= col < width and nodes[row, col]):
+        raise NoPathError(f'goal {tuple(goal)} is outside the grid, blocked or outside '
+                          'the node mask')
+    stride = width + 2
+    padded_nodes = np.zeros((height + 2, stride), dtype=bool)
+    padded_nodes[1:-1, 1:-1] = nodes
+    padded_free = np.zeros((height + 2, stride), dtype=bool)
+    padded_free[1:-1, 1:-1] = ~blocked
+    cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, 1)
+    offsets, lengths, cross_a, cross_b = move_table(8, stride)
+    if stop is not None:
+        stop.poll()
+    flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
+    status, dist = _field_kernel(padded_nodes.ravel(), padded_free.ravel(), cost, weight,
+                                 np.int64((row + 1) * stride + col + 1),
+                                 offsets, lengths, cross_a, cross_b, flag)
+    _raise_stopped(int(status), 'the cost-to-go field')
+    return dist.reshape(height + 2, stride)[1:-1, 1:-1].astype(dtype)
+
+
+@kernel
+def _descend_kernel(field, blocked, cost, cost_weight, start_row, start_col,
+                    d_rows, d_cols, lengths, flag):
+    """Walk down ``field``; return ``(status, rows, cols)`` (status 3: stuck)."""
+    height, width = field.shape
+    weighted = cost_weight > 0.0
+    capacity = 1024
+    rows = np.empty(capacity, dtype=np.int64)
+    cols = np.empty(capacity, dtype=np.int64)
+    r, c = start_row, start_col
+    rows[0], cols[0] = r, c
+    n = 1
+    while field[r, c] > 0.0:
+        here = field[r, c]
+        best = np.inf
+        best_r, best_c = -1, -1
+        for m in range(8):
+            dr, dc = d_rows[m], d_cols[m]
+            nr, nc = r + dr, c + dc
+            if nr < 0 or nr >= height or nc < 0 or nc >= width or blocked[nr, nc]:
+                continue
+            if dr != 0 and dc != 0 and (blocked[r + dr, c] or blocked[r, c + dc]):
+                continue
+            there = field[nr, nc]
+            if not there < here:
+                continue  # only downhill, so the walk always ends
+            step = lengths[m]
+            if weighted:
+                step *= 1.0 + cost_weight * 0.5 * (cost[r, c] + cost[nr, nc])
+            if step + there < best:
+                best = step + there
+                best_r, best_c = nr, nc
+        if best_r < 0:
+            return np.int64(_NO_PATH), rows[:n], cols[:n]
+        r, c = best_r, best_c
+        if n == capacity:
+            capacity *= 2
+            grown_rows = np.empty(capacity, dtype=np.int64)
+            grown_cols = np.empty(capacity, dtype=np.int64)
+            grown_rows[:n] = rows[:n]
+            grown_cols[:n] = cols[:n]
+            rows, cols = grown_rows, grown_cols
+        rows[n], cols[n] = r, c
+        n += 1
+        if (n & _POLL_MASK) == 0 and flag[0] != 0:
+            return np.int64(flag[0]), rows[:n], cols[:n]
+    return np.int64(0), rows[:n], cols[:n]
+
+
+def descend(field: NDArray[np.floating], start: tuple[int, int], *,
+            blocked: NDArray[np.bool_],
+            cell_cost: NDArray[np.floating] | None = None,
+            cost_weight: float = 0.0,
+            stop: StopSignal | None = None) -> NDArray[np.intp]:
+    """
+    Walk from ``start`` down a cost-to-go field to its goal.
+
+    Each step goes to the allowed 8-connected neighbour ``j`` (free, no corner
+    cutting, lower field value) that minimises ``step_cost + field[j]``; on an
+    exact field (:func:`cost_to_go` with the same ``cell_cost`` and
+    ``cost_weight``) that is an optimal path, of cost ``field[start]``.
+
+    Parameters
+    ----------
+    field : ndarray of float, shape (H, W)
+        Cost to the goal, 0 at the goal, ``inf`` where unreachable.
+    start : tuple of int
+        ``(row, col)`` inside the grid.
+    blocked : ndarray of bool, shape (H, W)
+        The mask the field was computed on.
+    cell_cost : ndarray of float, shape (H, W), optional
+        The cost layer the field was computed with.
+    cost_weight : float
+        Its weight.
+    stop : StopSignal, optional
+        Its flag is read every 1024 steps.
+
+    Returns
+    -------
+    ndarray of intp, shape (N, 2)
+        ``(row, col)`` from ``start`` to the goal, both included.
+
+    Raises
+    ------
+    NoPathError
+        When ``start`` is outside the grid or unreachable (``inf``), or the
+        walk meets a cell with no downhill neighbour (not a cost-to-go field).
+
+    """
+    field = np.asarray(field)
+    if field.dtype not in (np.float32, np.float64):
+        field = field.astype(np.float64)
+    blocked = np.asarray(blocked, dtype=bool)
+    if blocked.shape != field.shape:
+        raise ValueError(f'blocked has shape {blocked.shape}, the field {field.shape}')
+    height, width = field.shape
+    row, col = int(start[0]), int(start[1])
+    if not (0 <= row < height and 0 <= col < width) or not np.isfinite(field[row, col]):
+        raise NoPathError(f'start {tuple(start)} is outside the grid or cannot reach the '
+                          "field's goal")
+    cost, weight = _padded_cost(cell_cost, cost_weight, field.shape, 0)
+    if weight > 0.0:
+        cost = cost.reshape(field.shape)
+    else:
+        cost = np.zeros((1, 1), dtype=np.float32)
+    flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
+    status, rows, cols = _descend_kernel(field, blocked, cost, weight, np.int64(row),
+                                         np.int64(col), NEIGHBOUR_OFFSETS[:, 0].copy(),
+                                         NEIGHBOUR_OFFSETS[:, 1].copy(), STEP_COSTS, flag)
+    _raise_stopped(int(status), 'the walk down the field', f'{len(rows)} steps')
+    if status == _NO_PATH:
+        raise NoPathError(f'the walk from {tuple(start)} stopped at '
+                          f'{(int(rows[-1]), int(cols[-1]))}: no lower neighbour')
+    return np.stack([rows, cols], axis=1).astype(np.intp)
+
+
+@register_warm_up
+def _warm_up_field() -> None:
+    """Compile the field and descent kernels (float64 and float32 fields) on a 4x4 grid."""
+    blocked = np.zeros((4, 4), dtype=bool)
+    blocked[1, 1] = True
+    cost = np.full((4, 4), 0.25, dtype=np.float32)
+    for dtype in (np.float64, np.float32):
+        field = cost_to_go(blocked, (3, 3), dtype=dtype)
+        descend(field, (0, 0), blocked=blocked)
+        field = cost_to_go(blocked, (3, 3), cell_cost=cost, cost_weight=1.0, dtype=dtype)
+        descend(field, (0, 0), blocked=blocked, cell_cost=cost, cost_weight=1.0)
