@@ -178,6 +178,7 @@ def segments_clear_sampled(blocked: NDArray[np.bool_], starts: ArrayLike, ends: 
         hit[inside] = blocked[rows[inside], cols[inside]]
     return ~np.logical_or.reduceat(hit, first)
 
+
 #: ``'optimal'`` shortcutting tests all point pairs of paths up to this many
 #: points; longer paths fall back to greedy.
 MATRIX_MAX_POINTS = 160
