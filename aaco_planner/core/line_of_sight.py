@@ -1,85 +1,339 @@
 """
-Line-of-sight tests between cell centres.
+Line-of-sight tests between cell centres, and cost integrals along segments (compiled).
 
 Cell ``(row, col)`` is the closed unit square centred on ``(col, row)``.  The
 exact test (the default) declares a segment clear only when no blocked cell
 touches it: every cell the segment passes through, clips, or meets at a
 single corner point counts.  The sampled test is the paper's: points every
 ``step`` cells along the segment, each checked in the cell containing it.
+Cells outside the grid count as blocked.
+
+:func:`segments_cost` integrates a per-cell cost along segments: the chord
+length inside each cell times its cost, so cells met only at a corner add 0.
+
+The work is done by numba kernels (:mod:`aaco_planner.core.jit`) that the
+smoothing calls one segment at a time; the functions here batch them.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-#: Smallest sample spacing of the sampled test [cells]; finer ones only cost memory.
+from .jit import kernel, register_warm_up
+
+#: Smallest sample spacing of the sampled test [cells]; finer ones only cost time.
 MIN_SAMPLE_STEP = 0.01
 
 __all__ = ['MIN_SAMPLE_STEP', 'segment_is_clear', 'segments_clear', 'segments_clear_sampled',
-           'touched_cells']
+           'segments_cost', 'touched_cells']
+
+
+# ---------------------------------------------------------------------------
+# Kernels (one segment each; the smoothing kernels call them too)
+
+
+@kernel
+def exact_blocker(blocked, r0, c0, r1, c1):
+    """
+    Return ``(found, row, col)``: the first blocked (or outside) cell the segment touches.
+
+    A cell at offset ``(k, m)`` from the start along the major and minor axes
+    touches the segment with deltas ``(da, db)`` exactly when
+    ``|2 (k db - m da)| <= |da| + |db|`` (the line's signed distance changes
+    sign or is zero over the square's corners) and ``m`` lies within the
+    segment's minor-axis range.  Walking the major axis from the start, at
+    most three minor offsets per step can pass; the walk stops at the first
+    blocked cell.
+    """
+    height, width = blocked.shape
+    dr = r1 - r0
+    dc = c1 - c0
+    col_major = abs(dc) >= abs(dr)
+    if col_major:
+        da, db = dc, dr
+    else:
+        da, db = dr, dc
+    norm = abs(da) + abs(db)
+    sign_a = 1 if da >= 0 else -1
+    lo = min(0, db)
+    hi = max(0, db)
+    for step in range(abs(da) + 1):
+        k = step * sign_a
+        # Nearest minor offset to the true line (floor division, as Python's).
+        centre = 0 if da == 0 else (2 * k * db + da) // (2 * da)
+        for m in range(max(centre - 1, lo), min(centre + 1, hi) + 1):
+            if abs(2 * (k * db - m * da)) > norm:
+                continue
+            if col_major:
+                row, col = r0 + m, c0 + k
+            else:
+                row, col = r0 + k, c0 + m
+            if row < 0 or row >= height or col < 0 or col >= width or blocked[row, col]:
+                return True, row, col
+    return False, r0, c0
+
+
+@kernel
+def exact_clear(blocked, r0, c0, r1, c1):
+    """Return True when no blocked (or outside) cell touches the segment (exact test)."""
+    return not exact_blocker(blocked, r0, c0, r1, c1)[0]
+
+
+@kernel
+def touches(r0, c0, r1, c1, row, col, half):
+    """
+    Return True when the segment between two cell centres touches a square of cells.
+
+    The square is cells ``row - half .. row + half`` by ``col - half .. col + half``,
+    as one closed box.  In doubled integer coordinates: the boxes overlap and
+    the line's signed distance at the box's four corners changes sign or is
+    zero (for ``half = 0`` the condition of :func:`exact_blocker`).
+    """
+    if (row + half < min(r0, r1) or row - half > max(r0, r1)
+            or col + half < min(c0, c1) or col - half > max(c0, c1)):
+        return False
+    dr = r1 - r0
+    dc = c1 - c0
+    top = 2 * (row - r0 - half) - 1
+    bottom = 2 * (row - r0 + half) + 1
+    left = 2 * (col - c0 - half) - 1
+    right = 2 * (col - c0 + half) + 1
+    s0 = left * dr - top * dc
+    s1 = right * dr - top * dc
+    s2 = left * dr - bottom * dc
+    s3 = right * dr - bottom * dc
+    return min(min(s0, s1), min(s2, s3)) <= 0 <= max(max(s0, s1), max(s2, s3))
+
+
+@kernel
+def blocked_square(blocked, row, col, max_half):
+    """Return the largest ``half`` <= ``max_half`` whose square around a cell is all blocked."""
+    height, width = blocked.shape
+    half = 0
+    while half < max_half:
+        h = half + 1
+        if row - h < 0 or row + h >= height or col - h < 0 or col + h >= width:
+            return half
+        for k in range(-h, h + 1):
+            if not (blocked[row - h, col + k] and blocked[row + h, col + k]
+                    and blocked[row + k, col - h] and blocked[row + k, col + h]):
+                return half
+        half = h
+    return half
+
+
+@kernel
+def coarse_blocker(blocked, r0, c0, r1, c1, min_step_cells):
+    """
+    Look for a blocked (or outside) cell under sample points, coarse to fine.
+
+    Points at ``t = 1/2``, then ``1/4, 3/4``, then the odd eighths, ... down to
+    a spacing of ``min_step_cells``: a wide obstacle anywhere on a long
+    segment is met after a few samples.  A sample lies on the segment, inside
+    the closed square of the cell it falls in, so a hit is an exact "blocked";
+    finding none proves nothing.  Returns ``(found, row, col)``.
+    """
+    height, width = blocked.shape
+    dr = float(r1 - r0)
+    dc = float(c1 - c0)
+    length = np.hypot(dr, dc)
+    parts = 2
+    while length >= parts * min_step_cells:
+        for k in range(1, parts, 2):
+            t = k / parts
+            row = int(math.floor(r0 + t * dr + 0.5))
+            col = int(math.floor(c0 + t * dc + 0.5))
+            if row < 0 or row >= height or col < 0 or col >= width or blocked[row, col]:
+                return True, row, col
+        parts *= 2
+    return False, r0, c0
+
+
+@kernel
+def sampled_clear(blocked, r0, c0, r1, c1, step_cells):
+    """
+    Return True when none of the paper's samples lies in a blocked (or outside) cell.
+
+    Samples ``p_k = a + (k / m) (b - a)``, ``k = 0..m``, ``m = ceil(|b - a| / step)``,
+    each in the cell ``floor(p + 1/2)``; the same floating-point operations as
+    the vectorised test the package used before, so the same samples.
+    """
+    height, width = blocked.shape
+    dr = float(r1 - r0)
+    dc = float(c1 - c0)
+    m = max(int(math.ceil(np.hypot(dr, dc) / step_cells)), 1)
+    fr0 = float(r0)
+    fc0 = float(c0)
+    for k in range(m + 1):
+        t = k / m
+        row = int(math.floor(fr0 + t * dr + 0.5))
+        col = int(math.floor(fc0 + t * dc + 0.5))
+        if row < 0 or row >= height or col < 0 or col >= width or blocked[row, col]:
+            return False
+    return True
+
+
+@kernel
+def segment_cost(cell_cost, r0, c0, r1, c1):
+    """
+    Return the integral of ``cell_cost`` along the segment [cost x cells].
+
+    The segment crosses the column boundaries ``col = c0 + s (j + 1/2)`` at
+    ``t = (j + 1/2) / |dc|`` and the row boundaries likewise; between two
+    consecutive crossings it lies inside one cell.  Crossings are compared in
+    integers, so a pass through a corner advances both axes at once and the
+    two diagonal neighbours it meets add nothing.  Cells outside the grid cost
+    ``inf``.
+    """
+    height, width = cell_cost.shape
+    dr = r1 - r0
+    dc = c1 - c0
+    nr = abs(dr)
+    nc = abs(dc)
+    sr = 1 if dr >= 0 else -1
+    sc = 1 if dc >= 0 else -1
+    length = np.hypot(float(dr), float(dc))
+    total = 0.0
+    i = 0          # row boundaries crossed
+    j = 0          # column boundaries crossed
+    t_prev = 0.0
+    while True:
+        # Next crossing: row at (2i + 1) / (2 nr), column at (2j + 1) / (2 nc).
+        row_next = i < nr
+        col_next = j < nc
+        if row_next and col_next:
+            lhs = (2 * i + 1) * nc
+            rhs = (2 * j + 1) * nr
+            take_row = lhs <= rhs
+            take_col = rhs <= lhs
+        else:
+            take_row = row_next
+            take_col = col_next
+        if take_row:
+            t_next = (2 * i + 1) / (2.0 * nr)
+        elif take_col:
+            t_next = (2 * j + 1) / (2.0 * nc)
+        else:
+            t_next = 1.0
+        row = r0 + sr * i
+        col = c0 + sc * j
+        if row < 0 or row >= height or col < 0 or col >= width:
+            return np.inf
+        total += cell_cost[row, col] * ((t_next - t_prev) * length)
+        if not (take_row or take_col):
+            return total
+        t_prev = t_next
+        if take_row:
+            i += 1
+        if take_col:
+            j += 1
+
+
+@kernel
+def _batch_exact(blocked, starts, ends, out):
+    for k in range(starts.shape[0]):
+        out[k] = exact_clear(blocked, starts[k, 0], starts[k, 1], ends[k, 0], ends[k, 1])
+
+
+@kernel
+def _batch_sampled(blocked, starts, ends, step_cells, out):
+    for k in range(starts.shape[0]):
+        out[k] = sampled_clear(blocked, starts[k, 0], starts[k, 1], ends[k, 0], ends[k, 1],
+                               step_cells)
+
+
+@kernel
+def _batch_cost(cell_cost, starts, ends, out):
+    for k in range(starts.shape[0]):
+        out[k] = segment_cost(cell_cost, starts[k, 0], starts[k, 1], ends[k, 0], ends[k, 1])
+
+
+@kernel
+def _touched_kernel(r0, c0, r1, c1, out):
+    """Write the cells the segment touches to ``out`` (rows of (row, col)); return how many."""
+    dr = r1 - r0
+    dc = c1 - c0
+    col_major = abs(dc) >= abs(dr)
+    if col_major:
+        da, db = dc, dr
+    else:
+        da, db = dr, dc
+    norm = abs(da) + abs(db)
+    sign_a = 1 if da >= 0 else -1
+    lo = min(0, db)
+    hi = max(0, db)
+    count = 0
+    for step in range(abs(da) + 1):
+        k = step * sign_a
+        centre = 0 if da == 0 else (2 * k * db + da) // (2 * da)
+        for m in range(max(centre - 1, lo), min(centre + 1, hi) + 1):
+            if abs(2 * (k * db - m * da)) > norm:
+                continue
+            if col_major:
+                out[count, 0], out[count, 1] = r0 + m, c0 + k
+            else:
+                out[count, 0], out[count, 1] = r0 + k, c0 + m
+            count += 1
+    return count
+
+
+# ---------------------------------------------------------------------------
+# Inputs the kernels can take without recompiling
+
+
+# Kernels are compiled for writable C-contiguous arrays; a read-only grid (GridMap's)
+# would make numba compile another specialisation, so it is copied once and the
+# copy reused while the original lives (read-only inputs are taken as immutable).
+_READ_ONLY_COPIES: dict[int, tuple[weakref.ref, np.ndarray]] = {}
+_READ_ONLY_COPIES_MAX = 8
+
+
+def kernel_array(array: ArrayLike, dtype) -> np.ndarray:
+    """Return ``array`` as a writable C-contiguous ``dtype`` array, copying only when needed."""
+    arr = np.asarray(array)
+    if arr.dtype == dtype and arr.flags.c_contiguous and arr.flags.writeable:
+        return arr
+    if arr.dtype == dtype and arr.flags.c_contiguous and arr.ndim == 2 and arr.size > 4096:
+        held = _READ_ONLY_COPIES.get(id(arr))
+        if held is not None and held[0]() is arr:
+            return held[1]
+        copy = np.array(arr, dtype=dtype, order='C', copy=True)
+        try:
+            ref = weakref.ref(arr, lambda _ref, key=id(arr): _READ_ONLY_COPIES.pop(key, None))
+        except TypeError:
+            return copy
+        if len(_READ_ONLY_COPIES) >= _READ_ONLY_COPIES_MAX:
+            _READ_ONLY_COPIES.pop(next(iter(_READ_ONLY_COPIES)))
+        _READ_ONLY_COPIES[id(arr)] = (ref, copy)
+        return copy
+    return np.array(arr, dtype=dtype, order='C', copy=True)
 
 
 def _as_pairs(points: ArrayLike) -> NDArray[np.int64]:
     pts = np.asarray(points)
     if pts.ndim == 1:
         pts = pts.reshape(1, 2)
-    return pts.astype(np.int64, copy=False).reshape(-1, 2)
+    return kernel_array(pts.astype(np.int64, copy=False).reshape(-1, 2), np.int64)
 
 
-def _touched(starts: NDArray[np.int64], ends: NDArray[np.int64]):
-    """
-    Return ``(segment_index, row, col)`` of every cell touched by each segment.
+def _check_pairs(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> None:
+    if starts.shape != ends.shape:
+        raise ValueError(f'starts and ends differ in shape: {starts.shape} vs {ends.shape}')
 
-    A cell at centre ``(c, r)`` touches the segment from ``(c0, r0)`` to
-    ``(c1, r1)`` exactly when the bounding boxes overlap and the line's signed
-    distance at the four corners changes sign or is zero, which reduces to
-    ``|2 ((c - c0) dr - (r - r0) dc)| <= |dr| + |dc|`` in integers.  Walking
-    the major axis, at most three minor-axis cells per step can pass.
-    """
-    r0, c0 = starts[:, 0], starts[:, 1]
-    dr = ends[:, 0] - r0
-    dc = ends[:, 1] - c0
-    col_major = np.abs(dc) >= np.abs(dr)
-    # Major axis a, minor axis b, in each segment's own orientation.
-    a0 = np.where(col_major, c0, r0)
-    b0 = np.where(col_major, r0, c0)
-    da = np.where(col_major, dc, dr)
-    db = np.where(col_major, dr, dc)
-    steps = np.abs(da)
-    counts = steps + 1
-    seg = np.repeat(np.arange(len(starts)), counts)
-    offsets = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-    sign_a = np.where(da[seg] >= 0, 1, -1)
-    k = offsets * sign_a                       # a - a0 for this major step
-    da_s, db_s = da[seg], db[seg]
-    safe_da = np.where(da_s == 0, 1, da_s)
-    # Nearest minor offset to the true line, then its two neighbours.
-    centre = np.floor_divide(2 * k * db_s + safe_da, 2 * safe_da)
-    centre = np.where(da_s == 0, 0, centre)
-    seg3 = np.repeat(seg, 3)
-    k3 = np.repeat(k, 3)
-    m3 = np.repeat(centre, 3) + np.tile(np.array([-1, 0, 1]), len(seg))
-    da3, db3 = da[seg3], db[seg3]
-    ok = np.abs(2 * (k3 * db3 - m3 * da3)) <= np.abs(da3) + np.abs(db3)
-    # Stay inside each segment's bounding box on the minor axis.
-    lo = np.minimum(0, db3)
-    hi = np.maximum(0, db3)
-    ok &= (m3 >= lo) & (m3 <= hi)
-    seg3, k3, m3 = seg3[ok], k3[ok], m3[ok]
-    cm = col_major[seg3]
-    a = a0[seg3] + k3
-    b = b0[seg3] + m3
-    rows = np.where(cm, b, a)
-    cols = np.where(cm, a, b)
-    return seg3, rows, cols
+
+# ---------------------------------------------------------------------------
+# Public API
 
 
 def touched_cells(a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
     """
     Return the ``(row, col)`` cells the segment between two cell centres touches.
+
+    Sorted by row, then column, without repeats.
 
     Examples
     --------
@@ -87,9 +341,11 @@ def touched_cells(a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
     [[0, 0], [0, 1], [1, 0], [1, 1]]
 
     """
-    _, rows, cols = _touched(_as_pairs(a), _as_pairs(b))
-    cells = np.unique(np.stack([rows, cols], axis=1), axis=0)
-    return cells
+    (r0, c0), (r1, c1) = _as_pairs(a)[0], _as_pairs(b)[0]
+    steps = max(abs(int(r1 - r0)), abs(int(c1 - c0)))
+    out = np.empty((3 * (steps + 1), 2), dtype=np.int64)
+    count = _touched_kernel(int(r0), int(c0), int(r1), int(c1), out)
+    return np.unique(out[:count], axis=0)
 
 
 def segments_clear(blocked: NDArray[np.bool_], starts: ArrayLike,
@@ -102,7 +358,7 @@ def segments_clear(blocked: NDArray[np.bool_], starts: ArrayLike,
     blocked : ndarray of bool, shape (H, W)
         True where blocked.
     starts, ends : array_like of int, shape (K, 2)
-        ``(row, col)`` endpoints, inside the grid.
+        ``(row, col)`` endpoints; cells outside the grid count as blocked.
 
     Returns
     -------
@@ -112,20 +368,24 @@ def segments_clear(blocked: NDArray[np.bool_], starts: ArrayLike,
     """
     starts = _as_pairs(starts)
     ends = _as_pairs(ends)
-    if len(starts) == 0:
-        return np.zeros(0, dtype=bool)
-    height, width = blocked.shape
-    seg, rows, cols = _touched(starts, ends)
-    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-    hit = np.ones(len(seg), dtype=bool)
-    hit[inside] = blocked[rows[inside], cols[inside]]
-    hits_per_segment = np.bincount(seg[hit], minlength=len(starts))
-    return hits_per_segment == 0
+    _check_pairs(starts, ends)
+    out = np.zeros(len(starts), dtype=bool)
+    if len(starts):
+        _batch_exact(kernel_array(blocked, np.bool_), starts, ends, out)
+    return out
 
 
 def segment_is_clear(blocked: NDArray[np.bool_], a: ArrayLike, b: ArrayLike) -> bool:
     """Return True when no blocked cell touches the segment ``a``-``b`` (exact test)."""
     return bool(segments_clear(blocked, a, b)[0])
+
+
+def check_sample_step(step_cells: float) -> float:
+    """Return ``step_cells`` as a float; raise ValueError unless finite and >= the minimum."""
+    step = float(step_cells)
+    if not math.isfinite(step) or step < MIN_SAMPLE_STEP:
+        raise ValueError(f'step_cells must be finite and >= {MIN_SAMPLE_STEP}, got {step_cells}')
+    return step
 
 
 def segments_clear_sampled(blocked: NDArray[np.bool_], starts: ArrayLike, ends: ArrayLike,
@@ -137,33 +397,59 @@ def segments_clear_sampled(blocked: NDArray[np.bool_], starts: ArrayLike, ends: 
     are each looked up in the cell containing them.  Such a test can step over
     a cell the segment only clips; :func:`segments_clear` cannot.
     """
-    if not math.isfinite(step_cells) or step_cells < MIN_SAMPLE_STEP:
-        raise ValueError(f'step_cells must be finite and >= {MIN_SAMPLE_STEP}, got {step_cells}')
-    starts = _as_pairs(starts).astype(np.float64)
-    ends = _as_pairs(ends).astype(np.float64)
-    if len(starts) == 0:
-        return np.zeros(0, dtype=bool)
-    height, width = blocked.shape
-    delta = ends - starts
-    lengths = np.hypot(delta[:, 0], delta[:, 1])
-    m = np.maximum(np.ceil(lengths / step_cells).astype(np.int64), 1)
-    counts = m + 1
-    first = np.cumsum(counts) - counts
-    seg = np.repeat(np.arange(len(starts)), counts)
-    t = (np.arange(int(counts.sum())) - first[seg]) / m[seg]
-    # Per coordinate, in the same operations as a + t (b - a): the same samples.
-    rows = np.floor(starts[seg, 0] + t * delta[seg, 0] + 0.5).astype(np.int64)
-    cols = np.floor(starts[seg, 1] + t * delta[seg, 1] + 0.5).astype(np.int64)
-    corners_inside = ((starts >= 0) & (ends >= 0)).all() \
-        and max(starts[:, 0].max(), ends[:, 0].max()) < height \
-        and max(starts[:, 1].max(), ends[:, 1].max()) < width
-    if corners_inside and blocked.flags.c_contiguous:
-        # The grid is convex, so every sample lies inside too; a flat view, no copy.
-        hit = blocked.reshape(-1)[rows * width + cols]
-    elif corners_inside:
-        hit = blocked[rows, cols]
-    else:
-        inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-        hit = np.ones(len(seg), dtype=bool)
-        hit[inside] = blocked[rows[inside], cols[inside]]
-    return ~np.logical_or.reduceat(hit, first)
+    step = check_sample_step(step_cells)
+    starts = _as_pairs(starts)
+    ends = _as_pairs(ends)
+    _check_pairs(starts, ends)
+    out = np.zeros(len(starts), dtype=bool)
+    if len(starts):
+        _batch_sampled(kernel_array(blocked, np.bool_), starts, ends, step, out)
+    return out
+
+
+def segments_cost(cell_cost: NDArray[np.floating], starts: ArrayLike,
+                  ends: ArrayLike) -> NDArray[np.float64]:
+    """
+    Integrate a per-cell cost along segments between cell centres.
+
+    Parameters
+    ----------
+    cell_cost : ndarray of float, shape (H, W)
+        Cost per cell (the cost layer: float32 in [0, 1)); taken as float32.
+    starts, ends : array_like of int, shape (K, 2)
+        ``(row, col)`` endpoints.
+
+    Returns
+    -------
+    ndarray of float64, shape (K,)
+        For each segment, the sum over the cells it passes through of the
+        chord length inside the cell [cells] times the cell's cost; cells met
+        only at a corner add 0.  ``inf`` when the segment leaves the grid.
+        With a cost of 1 everywhere this is the segment's length.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cost = np.zeros((1, 3), np.float32); cost[0, 1] = 0.5
+    >>> segments_cost(cost, [(0, 0)], [(0, 2)]).tolist()   # 1 cell of cost 0.5 crossed
+    [0.5]
+
+    """
+    starts = _as_pairs(starts)
+    ends = _as_pairs(ends)
+    _check_pairs(starts, ends)
+    out = np.zeros(len(starts), dtype=np.float64)
+    if len(starts):
+        _batch_cost(kernel_array(cell_cost, np.float32), starts, ends, out)
+    return out
+
+
+@register_warm_up
+def _warm_up() -> None:
+    blocked = np.zeros((3, 3), dtype=bool)
+    cost = np.zeros((3, 3), dtype=np.float32)
+    pairs = np.array([[0, 0], [2, 1]], dtype=np.int64)
+    segments_clear(blocked, pairs[:1], pairs[1:])
+    segments_clear_sampled(blocked, pairs[:1], pairs[1:], 0.5)
+    segments_cost(cost, pairs[:1], pairs[1:])
+    touched_cells((0, 0), (2, 1))

@@ -1,76 +1,329 @@
 """
-Line-of-sight path smoothing (the paper's strict line-of-sight step, 3.3).
+Line-of-sight path smoothing (the paper's strict line-of-sight step, 3.3), compiled.
 
 From waypoint ``P_i`` the farthest later ``P_j`` with a clear line of sight
 is kept, and the search continues from it (``shortcut='greedy'``, the
-paper's rule).  ``shortcut='optimal'`` (ours) keeps instead the shortest
-chain of mutually visible path points.  Each kept segment passes the chosen
-line-of-sight test, so with the exact test (the default) the smoothed path
-touches no blocked cell; it is never longer than the path it smooths.
+paper's rule; candidates are tried from the far end backwards).
+``shortcut='optimal'`` (ours) keeps instead the shortest chain of mutually
+visible path points, on paths of any length.  Each kept segment passes the
+chosen line-of-sight test, so with the exact test (the default) the smoothed
+path touches no blocked cell; it is never longer than the path it smooths.
+
+Cost-aware smoothing (``cell_cost`` and ``cost_weight`` > 0) weighs a
+segment as ``length + cost_weight * integral of the cost along it`` (see
+:func:`~aaco_planner.core.line_of_sight.segments_cost`).  Optimal then
+minimises the chain's total weight; greedy takes the farthest visible point
+whose segment weighs no more than the raw sub-path it replaces, so a
+collision-free shortcut across a high-cost band is refused.  With
+``cost_weight = 0`` both are exactly the length-only rules.
+
+Optimal shortcutting is a dynamic programme over the points in order.  For
+point ``j`` the candidates ``i < j`` are taken cheapest first by the lower
+bound ``best[i] + |P_i P_j|`` (a binary heap), and line of sight is tested
+lazily: the first visible one is optimal (with costs, the search goes on
+until the bound passes the best weight found).  Candidates above the weight
+of the step from ``j - 1`` (always allowed: consecutive points see each
+other by contract) are never tested.  A work cap (:data:`OPTIMAL_WORK_CAP`)
+bounds pathological paths; a path that hits it is smoothed greedy instead
+and reported (``return_fallback=True``).
+
+All paths of one call share a memo of line-of-sight verdicts keyed by the
+two cells, so candidate paths that share segments test them once.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .line_of_sight import segments_clear, segments_clear_sampled
+from .jit import kernel, register_warm_up
+from .line_of_sight import (check_sample_step, coarse_blocker, exact_blocker, kernel_array,
+                            blocked_square, sampled_clear, segment_cost, segments_clear,
+                            touches)
 
-__all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'MATRIX_MAX_POINTS']
+__all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OPTIMAL_WORK_CAP',
+           'WORK_PER_TEST']
 
-#: ``'optimal'`` shortcutting tests all point pairs of paths up to this many
-#: points; longer paths fall back to greedy.
-MATRIX_MAX_POINTS = 160
-# Look-ahead candidates tested per batch, farthest first, on long paths.
-_BATCH = 64
-# Sample spacings [cells] of the cheap rejection passes before the exact test.
-_PREFILTER_STEPS = (8.0, 1.0)
+#: Work units one path's optimal shortcutting may spend before it falls back to
+#: greedy: one per candidate pair scanned, :data:`WORK_PER_TEST` per
+#: line-of-sight test (or cost integral) actually run.  About 0.5 s of work.
+OPTIMAL_WORK_CAP = 100_000_000
+#: Work units charged per line-of-sight test run.
+WORK_PER_TEST = 64
+# Sample spacing [cells] of the cheap rejection pass before the exact walk: a
+# sample in a blocked cell proves the segment touches it; inflated obstacles
+# are thicker than this.
+_PREFILTER_STEP = 4.0
+# Largest half-size [cells] of the blocked square grown around a blocking cell:
+# a segment touching the square is blocked, so one witness refuses many segments.
+_WITNESS_MAX_HALF = 6
+# Relative slack of the cost-aware greedy comparison: a shortcut that weighs
+# the same as the raw sub-path it replaces, up to rounding, is taken.
+_WEIGHT_RTOL = 1e-12
+
+# Kernel return codes per path.
+_DONE, _CAPPED, _STOPPED = 0, 1, 2
 
 
-def _exact_prefiltered(blocked: NDArray[np.bool_], starts: NDArray[np.intp],
-                       ends: NDArray[np.intp]) -> NDArray[np.bool_]:
+# ---------------------------------------------------------------------------
+# Kernels
+
+
+@kernel
+def _memo_slot(memo, key):
+    # Multiplicative hash; the memo is direct-mapped and lossy (a verdict may be
+    # overwritten by a colliding pair and is then simply recomputed).
+    h = key * np.int64(-7046029254386353131)
+    h ^= h >> np.int64(29)
+    return h & np.int64(memo.shape[0] - 1)
+
+
+@kernel
+def _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj, r0, c0, r1, c1):
     """
-    Run the exact test, rejecting most blocked segments first with cheap samples.
+    Return the line-of-sight verdict of one segment.
 
-    A sample point that falls in a blocked cell lies in that cell's closed
-    square, so the segment touches it: a sampled "blocked" is always an exact
-    "blocked".  Only the segments the samples pass get the exact test, which
-    decides alone.
+    Exact mode first asks two witnesses, blocked squares around cells that
+    refused earlier segments (rows ``wi`` and ``wj`` of ``witness``: ``valid,
+    row, col, half``): a segment touching one is blocked, at the cost of one
+    integer test.  Then
+    the memo, then coarse samples, then the exact walk; a blocker found
+    becomes both witnesses.  Sampled mode uses the memo only.
     """
-    starts = np.asarray(starts)
-    ends = np.asarray(ends)
-    ok = np.ones(len(starts), dtype=bool)
-    survivors = np.arange(len(starts))
-    # Sparse samples first (inflated obstacles are thick), then one per cell.
-    for step in _PREFILTER_STEPS:
-        if not len(survivors):
-            return ok
-        ok[survivors] = segments_clear_sampled(blocked, starts[survivors], ends[survivors], step)
-        survivors = np.flatnonzero(ok)
-    if len(survivors):
-        ok[survivors] = segments_clear(blocked, starts[survivors], ends[survivors])
+    if not sampled:
+        for w in (wi, wj):
+            if witness[w, 0] == 1 and touches(r0, c0, r1, c1, witness[w, 1], witness[w, 2],
+                                              witness[w, 3]):
+                return False
+    height, width = blocked.shape
+    # Keys pack both cells in 62 bits; grids of 2**31 cells or more go without the memo.
+    inside = (height * width < 2**31 and 0 <= r0 < height and 0 <= c0 < width
+              and 0 <= r1 < height and 0 <= c1 < width)
+    slot = np.int64(0)
+    key = np.int64(-1)
+    if inside:
+        key = (np.int64(r0) * width + c0) * (height * width) + (np.int64(r1) * width + c1)
+        slot = _memo_slot(memo, key)
+        entry = memo[slot]
+        if entry >= 0 and (entry >> 1) == key:
+            return (entry & 1) == 1
+    work[0] += 1
+    if sampled:
+        ok = sampled_clear(blocked, r0, c0, r1, c1, step_cells)
+    else:
+        found, row, col = coarse_blocker(blocked, r0, c0, r1, c1, _PREFILTER_STEP)
+        if not found:
+            found, row, col = exact_blocker(blocked, r0, c0, r1, c1)
+        ok = not found
+        if found and 0 <= row < height and 0 <= col < width:
+            half = blocked_square(blocked, row, col, _WITNESS_MAX_HALF)
+            for w in (wi, wj):
+                witness[w, 0] = 1
+                witness[w, 1] = row
+                witness[w, 2] = col
+                witness[w, 3] = half
+    if inside:
+        memo[slot] = (key << 1) | (1 if ok else 0)
     return ok
 
 
-def _clear_distinct(clear, blocked: NDArray[np.bool_], starts: NDArray[np.intp],
-                    ends: NDArray[np.intp]) -> NDArray[np.bool_]:
-    """Run ``clear`` once per distinct segment: paths smoothed together share many."""
-    if len(starts) < 64 or blocked.size >= 2**31:  # small, or keys could pass 2**62
-        return clear(blocked, starts, ends)
-    width = blocked.shape[1]
-    keys = (starts[:, 0] * width + starts[:, 1]) * blocked.size + ends[:, 0] * width + ends[:, 1]
-    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
-    return clear(blocked, starts[first], ends[first])[inverse.reshape(-1)]
+@kernel
+def _weight(cell_cost, cost_weight, use_cost, work, r0, c0, r1, c1):
+    """Return a segment's weight: its length, plus ``cost_weight`` times its cost integral."""
+    length = np.hypot(float(r0 - r1), float(c0 - c1))
+    if not use_cost:
+        return length
+    work[0] += 1
+    return length + cost_weight * segment_cost(cell_cost, r0, c0, r1, c1)
 
 
-def _clear_fn(mode: str, step_cells: float):
-    if mode == 'exact':
-        return _exact_prefiltered
-    if mode == 'sampled':
-        return lambda blocked, a, b: segments_clear_sampled(blocked, a, b, step_cells)
-    raise ValueError(f'smoothing mode must be exact, sampled or none, got {mode!r}')
+@kernel
+def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
+            memo, work, stop_flag, keep):
+    """Greedy shortcuts of ``points[lo:hi]`` into ``keep``; return _DONE or _STOPPED."""
+    n = hi - lo
+    raw = np.zeros(n)      # raw[k]: weight of the raw path from point 0 to point k
+    if use_cost:
+        for k in range(1, n):
+            a = lo + k - 1
+            raw[k] = raw[k - 1] + _weight(cell_cost, cost_weight, True, work, points[a, 0],
+                                          points[a, 1], points[a + 1, 0], points[a + 1, 1])
+    witness = np.zeros((2, 4), dtype=np.int64)
+    keep[lo] = True
+    i = 0
+    while i < n - 1:
+        nxt = i + 1
+        a = lo + i
+        for j in range(n - 1, i + 1, -1):
+            if stop_flag[0] != 0:
+                # What is smoothed so far, then the raw rest (in sight step by step).
+                keep[a:hi] = True
+                return _STOPPED
+            b = lo + j
+            if not _clear(blocked, sampled, step_cells, memo, work, witness, 0, 1, points[a, 0],
+                          points[a, 1], points[b, 0], points[b, 1]):
+                continue
+            if use_cost:
+                w = _weight(cell_cost, cost_weight, True, work, points[a, 0], points[a, 1],
+                            points[b, 0], points[b, 1])
+                replaced = raw[j] - raw[i]
+                if w > replaced + _WEIGHT_RTOL * (1.0 + replaced):
+                    continue
+            nxt = j
+            break
+        keep[lo + nxt] = True
+        i = nxt
+    return _DONE
+
+
+@kernel
+def _heap_sift_down(keys, ids, start, size):
+    # Min-heap on (key, id): ties go to the earlier point, as an argmin would.
+    pos = start
+    while True:
+        child = 2 * pos + 1
+        if child >= size:
+            return
+        right = child + 1
+        if right < size and (keys[right] < keys[child]
+                             or (keys[right] == keys[child] and ids[right] < ids[child])):
+            child = right
+        if keys[child] < keys[pos] or (keys[child] == keys[pos] and ids[child] < ids[pos]):
+            keys[pos], keys[child] = keys[child], keys[pos]
+            ids[pos], ids[child] = ids[child], ids[pos]
+            pos = child
+        else:
+            return
+
+
+@kernel
+def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
+             memo, work, work_cap, stop_flag, keep):
+    """
+    Lightest chain of mutually visible points of ``points[lo:hi]`` into ``keep``.
+
+    Return _DONE, _CAPPED (``keep`` untouched) or _STOPPED (the best chain to
+    the last finished point, then the raw rest).
+    """
+    n = hi - lo
+    best = np.empty(n)
+    parent = np.zeros(n, dtype=np.int64)
+    heap_keys = np.empty(n)
+    heap_ids = np.empty(n, dtype=np.int64)
+    # Row i: the last cell that blocked a segment from point i; row n: the last of all.
+    witness = np.zeros((n + 1, 4), dtype=np.int64)
+    best[0] = 0.0
+    spent = np.int64(0)
+    done = n - 1        # last point whose best chain is final
+    status = _DONE
+    for j in range(1, n):
+        if stop_flag[0] != 0:
+            done = j - 1
+            status = _STOPPED
+            break
+        b = lo + j
+        rb, cb = points[b, 0], points[b, 1]
+        # The step from j - 1 is always allowed: an upper bound for the rest.
+        incumbent = best[j - 1] + _weight(cell_cost, cost_weight, use_cost, work,
+                                          points[b - 1, 0], points[b - 1, 1], rb, cb)
+        chosen = j - 1
+        size = 0
+        for i in range(j - 1):
+            a = lo + i
+            bound = best[i] + np.hypot(float(points[a, 0] - rb), float(points[a, 1] - cb))
+            # Length-only, a tie with j - 1 goes to the earlier point (an argmin's choice).
+            if bound < incumbent or (not use_cost and bound == incumbent):
+                # Refused by a witness: invisible, no need to order it.
+                if not sampled and (
+                        (witness[i, 0] == 1 and touches(points[a, 0], points[a, 1], rb, cb,
+                                                        witness[i, 1], witness[i, 2],
+                                                        witness[i, 3]))
+                        or (witness[n, 0] == 1 and touches(points[a, 0], points[a, 1], rb, cb,
+                                                           witness[n, 1], witness[n, 2],
+                                                           witness[n, 3]))):
+                    continue
+                heap_keys[size] = bound
+                heap_ids[size] = i
+                size += 1
+        spent += j
+        for start in range(size // 2 - 1, -1, -1):
+            _heap_sift_down(heap_keys, heap_ids, start, size)
+        while size > 0:
+            bound = heap_keys[0]
+            i = heap_ids[0]
+            if use_cost and bound >= incumbent:
+                break
+            if stop_flag[0] != 0:
+                status = _STOPPED
+                break
+            size -= 1
+            heap_keys[0] = heap_keys[size]
+            heap_ids[0] = heap_ids[size]
+            _heap_sift_down(heap_keys, heap_ids, 0, size)
+            before = work[0]
+            a = lo + i
+            visible = _clear(blocked, sampled, step_cells, memo, work, witness, i, n,
+                             points[a, 0], points[a, 1], rb, cb)
+            if visible and use_cost:
+                total = best[i] + _weight(cell_cost, cost_weight, True, work, points[a, 0],
+                                          points[a, 1], rb, cb)
+                if total < incumbent:
+                    incumbent = total
+                    chosen = i
+            elif visible:
+                # Cheapest first and exact weights: the first visible one is optimal.
+                incumbent = bound
+                chosen = i
+            spent += (work[0] - before) * WORK_PER_TEST
+            if visible and not use_cost:
+                break
+            if spent > work_cap:
+                return _CAPPED
+        if spent > work_cap:
+            return _CAPPED
+        if status == _STOPPED:
+            done = j - 1
+            break
+        best[j] = incumbent
+        parent[j] = chosen
+    if status == _STOPPED:
+        keep[lo + done:hi] = True
+    k = done
+    keep[lo + k] = True
+    while k != 0:
+        k = parent[k]
+        keep[lo + k] = True
+    return status
+
+
+@kernel
+def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, points,
+                offsets, work_cap, stop_flag, memo, keep, fell_back):
+    """Smooth every path ``points[offsets[p]:offsets[p + 1]]``; mark kept points in ``keep``."""
+    use_cost = cost_weight > 0.0
+    work = np.zeros(1, dtype=np.int64)
+    for p in range(offsets.shape[0] - 1):
+        lo = offsets[p]
+        hi = offsets[p + 1]
+        if hi - lo <= 2 or stop_flag[0] != 0:
+            keep[lo:hi] = True
+            continue
+        if optimal:
+            status = _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost,
+                              points, lo, hi, memo, work, work_cap, stop_flag, keep)
+            if status != _CAPPED:
+                continue
+            fell_back[p] = True
+        _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
+                memo, work, stop_flag, keep)
+    return work[0]
+
+
+# ---------------------------------------------------------------------------
+# Python API
 
 
 def _dedupe(cells: ArrayLike) -> NDArray[np.intp]:
@@ -80,8 +333,16 @@ def _dedupe(cells: ArrayLike) -> NDArray[np.intp]:
     return path[keep]
 
 
+def _memo_size(total_points: int) -> int:
+    # Room for a few dozen verdicts per point, at most 2**19 entries (4 MB).
+    wanted = min(max(32 * total_points, 1024), 1 << 19)
+    return 1 << (wanted - 1).bit_length()
+
+
 def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact',
-                step_cells: float = 0.5, shortcut: str = 'greedy') -> NDArray[np.intp]:
+                step_cells: float = 0.5, shortcut: str = 'greedy', *,
+                cell_cost: NDArray[np.floating] | None = None, cost_weight: float = 0.0,
+                stop=None, return_fallback: bool = False, work_cap: int | None = None):
     """
     Shortcut a cell path by line of sight.
 
@@ -97,14 +358,28 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
         Sample spacing of the sampled test [cells].
     shortcut : {'greedy', 'optimal'}
         ``'greedy'``: from each kept point jump to the farthest later point
-        in sight.  ``'optimal'``: the shortest chain of mutually visible path
-        points (dynamic programming over all point pairs); for paths of more
-        than :data:`MATRIX_MAX_POINTS` points it falls back to greedy.
+        in sight.  ``'optimal'``: the lightest chain of mutually visible path
+        points, on any path length (greedy only past the work cap).
+    cell_cost : ndarray of float, shape (H, W), optional
+        Cost layer in [0, 1); used when ``cost_weight`` > 0.
+    cost_weight : float
+        Weight of the cost integral against length [cells per cell of cost];
+        0 is length-only smoothing, exactly.
+    stop : StopSignal, optional
+        Its ``flag`` is polled at every line-of-sight test; once set, the
+        path smoothed so far is returned joined to the raw rest (still in
+        sight step by step).
+    return_fallback : bool
+        Return ``(path, fell_back)``: whether the optimal search hit the work
+        cap and greedy was used instead.
+    work_cap : int, optional
+        The work cap of the optimal search; :data:`OPTIMAL_WORK_CAP` if None.
 
     Returns
     -------
     ndarray of intp, shape (K, 2)
-        A subsequence of ``cells`` with the same first and last point.
+        A subsequence of ``cells`` (consecutive repeats dropped) with the same
+        first and last point; with ``return_fallback``, ``(path, fell_back)``.
 
     Examples
     --------
@@ -113,118 +388,60 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
     [[0, 0], [2, 2]]
 
     """
-    return smooth_paths(blocked, [cells], mode, step_cells, shortcut)[0]
+    paths, fell_back = smooth_paths(blocked, [cells], mode, step_cells, shortcut,
+                                    cell_cost=cell_cost, cost_weight=cost_weight, stop=stop,
+                                    return_fallback=True, work_cap=work_cap)
+    return (paths[0], fell_back[0]) if return_fallback else paths[0]
 
 
 def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: str = 'exact',
-                 step_cells: float = 0.5, shortcut: str = 'greedy') -> list[NDArray[np.intp]]:
+                 step_cells: float = 0.5, shortcut: str = 'greedy', *,
+                 cell_cost: NDArray[np.floating] | None = None, cost_weight: float = 0.0,
+                 stop=None, return_fallback: bool = False, work_cap: int | None = None):
     """
-    Smooth several paths; see :func:`smooth_path`.
+    Smooth several paths in one compiled call; see :func:`smooth_path`.
 
-    Greedy tests, per kept point, all later points in one batched call
-    (farthest first, in chunks on long paths).  Optimal tests all point pairs
-    of every short path in one batched call.
+    The paths share a memo of line-of-sight verdicts, so segments common to
+    several of them are tested once.  Returns a list of paths, or with
+    ``return_fallback`` a ``(paths, fell_back)`` pair (``fell_back`` a list of
+    bool, one per path).
     """
     if shortcut not in ('greedy', 'optimal'):
         raise ValueError(f'shortcut must be greedy or optimal, got {shortcut!r}')
+    if mode not in ('exact', 'sampled', 'none'):
+        raise ValueError(f'smoothing mode must be exact, sampled or none, got {mode!r}')
+    cost_weight = float(cost_weight)
+    if not math.isfinite(cost_weight) or cost_weight < 0.0:
+        raise ValueError(f'cost_weight must be finite and >= 0, got {cost_weight}')
     if mode == 'none':
-        return [np.asarray(p, dtype=np.intp).reshape(-1, 2).copy() for p in paths]
-    clear = _clear_fn(mode, step_cells)
-    paths = [_dedupe(p) for p in paths]
-    out: list[NDArray[np.intp] | None] = [None] * len(paths)
-    short = [k for k, p in enumerate(paths) if 2 < len(p) <= MATRIX_MAX_POINTS]
-    if short and shortcut == 'optimal':
-        pairs = [np.triu_indices(len(paths[k]), 1) for k in short]
-        starts = np.concatenate([paths[k][i] for k, (i, _) in zip(short, pairs)])
-        ends = np.concatenate([paths[k][j] for k, (_, j) in zip(short, pairs)])
-        verdict = _clear_distinct(clear, blocked, starts, ends)
-        offset = 0
-        for k, (i, j) in zip(short, pairs):
-            n = len(paths[k])
-            visible = np.zeros((n, n), dtype=bool)
-            visible[i, j] = verdict[offset:offset + len(i)]
-            offset += len(i)
-            # Consecutive points see each other by contract; keeping that even
-            # where a sampled test disagrees means a chain always exists.
-            visible[np.arange(n - 1), np.arange(1, n)] = True
-            out[k] = paths[k][_optimal_chain(visible, paths[k])]
-    if shortcut == 'greedy' and short:
-        for k, chain in zip(short, _greedy_lockstep(blocked, [paths[k] for k in short], clear)):
-            out[k] = chain
-    for k, path in enumerate(paths):
-        if out[k] is None:
-            out[k] = path.copy() if len(path) <= 2 else _greedy_batched(blocked, path, clear)
-    return out
-
-
-def _greedy_lockstep(blocked: NDArray[np.bool_], paths: list[NDArray[np.intp]],
-                     clear) -> list[NDArray[np.intp]]:
-    """
-    Greedy shortcuts of short paths, one batched test per round for all of them.
-
-    Each round tests, for every unfinished path, its current anchor against
-    all its later points, and moves the anchor to the farthest one in sight.
-    """
-    lengths = np.array([len(p) for p in paths], dtype=np.intp)
-    padded = np.zeros((len(paths), int(lengths.max()), 2), dtype=np.intp)
-    for k, path in enumerate(paths):
-        padded[k, :len(path)] = path
-    kept = np.zeros(padded.shape[:2], dtype=bool)
-    kept[:, 0] = True
-    anchors = np.zeros(len(paths), dtype=np.intp)
-    active = np.arange(len(paths))
-    while len(active):
-        first = anchors[active] + 1
-        counts = lengths[active] - first  # >= 1: an active anchor is not the last point
-        group_start = np.cumsum(counts) - counts
-        rows = np.repeat(active, counts)
-        js = np.repeat(first - group_start, counts) + np.arange(int(counts.sum()))
-        verdict = _clear_distinct(clear, blocked, padded[rows, anchors[rows]], padded[rows, js])
-        # The next point is in sight by contract, even where a sampled test disagrees.
-        farthest = np.maximum.reduceat(np.where(verdict, js, -1), group_start)
-        nxt = np.maximum(farthest, first)
-        kept[active, nxt] = True
-        anchors[active] = nxt
-        active = active[nxt < lengths[active] - 1]
-    return [path[kept[k, :len(path)]] for k, path in enumerate(paths)]
-
-
-def _optimal_chain(visible: NDArray[np.bool_], path: NDArray[np.intp]) -> NDArray[np.intp]:
-    n = len(path)
-    diff = (path[:, None, :] - path[None, :, :]).astype(np.float64)
-    dist = np.where(visible, np.hypot(diff[..., 0], diff[..., 1]), np.inf)
-    best = np.full(n, np.inf)
-    best[0] = 0.0
-    parent = np.zeros(n, dtype=np.intp)
-    for j in range(1, n):
-        totals = best[:j] + dist[:j, j]
-        i = int(np.argmin(totals))
-        best[j], parent[j] = totals[i], i
-    chain = [n - 1]
-    while chain[-1] != 0:
-        chain.append(int(parent[chain[-1]]))
-    return np.asarray(chain[::-1], dtype=np.intp)
-
-
-def _greedy_batched(blocked: NDArray[np.bool_], path: NDArray[np.intp],
-                    clear) -> NDArray[np.intp]:
-    n = len(path)
-    kept = [0]
-    i = 0
-    while i < n - 1:
-        nxt = i + 1
-        hi = n
-        while hi > i + 1:
-            lo = max(i + 1, hi - _BATCH)
-            js = np.arange(lo, hi)
-            ok = clear(blocked, np.broadcast_to(path[i], (len(js), 2)), path[js])
-            if ok.any():
-                nxt = int(js[np.flatnonzero(ok)[-1]])
-                break
-            hi = lo
-        kept.append(nxt)
-        i = nxt
-    return path[np.asarray(kept)]
+        out = [np.asarray(p, dtype=np.intp).reshape(-1, 2).copy() for p in paths]
+        return (out, [False] * len(out)) if return_fallback else out
+    step = check_sample_step(step_cells) if mode == 'sampled' else 1.0
+    blocked = kernel_array(blocked, np.bool_)
+    if cost_weight > 0.0:
+        if cell_cost is None:
+            raise ValueError('cost_weight > 0 needs a cell_cost layer')
+        cost = kernel_array(cell_cost, np.float32)
+        if cost.shape != blocked.shape:
+            raise ValueError(f'cell_cost shape {cost.shape} differs from the map '
+                             f'{blocked.shape}')
+    else:
+        cost = np.zeros((1, 1), dtype=np.float32)
+    cap = OPTIMAL_WORK_CAP if work_cap is None else int(work_cap)
+    flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
+    deduped = [_dedupe(p) for p in paths]
+    lengths = np.array([len(p) for p in deduped], dtype=np.int64)
+    offsets = np.zeros(len(deduped) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    points = (np.concatenate(deduped).astype(np.int64) if deduped
+              else np.zeros((0, 2), dtype=np.int64))
+    keep = np.zeros(len(points), dtype=bool)
+    fell_back = np.zeros(len(deduped), dtype=bool)
+    memo = np.full(_memo_size(len(points)), -1, dtype=np.int64)
+    _smooth_all(blocked, mode == 'sampled', step, cost, cost_weight, shortcut == 'optimal',
+                points, offsets, np.int64(cap), flag, memo, keep, fell_back)
+    out = [deduped[k][keep[offsets[k]:offsets[k + 1]]] for k in range(len(deduped))]
+    return (out, fell_back.tolist()) if return_fallback else out
 
 
 def path_is_clear(blocked: NDArray[np.bool_], waypoints: ArrayLike) -> bool:
@@ -238,3 +455,15 @@ def path_is_clear(blocked: NDArray[np.bool_], waypoints: ArrayLike) -> bool:
     if len(pts) == 1:
         return not bool(blocked[pts[0, 0], pts[0, 1]])
     return bool(segments_clear(blocked, pts[:-1], pts[1:]).all())
+
+
+@register_warm_up
+def _warm_up() -> None:
+    blocked = np.zeros((3, 3), dtype=bool)
+    blocked[1, 1] = True
+    cost = np.zeros((3, 3), dtype=np.float32)
+    path = [(0, 0), (0, 1), (0, 2), (1, 2), (2, 2)]
+    for shortcut in ('greedy', 'optimal'):
+        for mode in ('exact', 'sampled'):
+            smooth_paths(blocked, [path], mode, 0.5, shortcut)
+        smooth_paths(blocked, [path], 'exact', 0.5, shortcut, cell_cost=cost, cost_weight=1.0)
