@@ -6,6 +6,9 @@ A :class:`GridMap` is a boolean ``(height, width)`` array indexed
 bottom of the map), a resolution in metres per cell and the world position of
 the lower-left corner of cell (0, 0).  Cell ``(row, col)`` has its centre at
 ``origin + resolution * (index + 0.5)``.
+
+A grid may carry a cost layer (:mod:`.costs`): a float32 per cell in [0, 1)
+that cost-aware planning adds to length; ``None`` means no cost.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .costs import cost_from_occupancy
 from .errors import InvalidMapError
 
 __all__ = ['GridMap', 'DEFAULT_MAX_MAP_CELLS', 'occupancy_to_blocked']
@@ -51,6 +55,23 @@ def occupancy_to_blocked(values: NDArray[np.int8], *, occupied_threshold: int = 
     return blocked
 
 
+def _checked_cost(cost: ArrayLike, shape: tuple[int, int]) -> NDArray[np.float32]:
+    """Return ``cost`` as a read-only float32 copy, or raise InvalidMapError saying why."""
+    try:
+        # Checked after the cast: a float64 just below 1 may round to 1.0 in float32.
+        checked = np.array(cost, dtype=np.float32, copy=True)
+    except (TypeError, ValueError) as exc:
+        raise InvalidMapError(f'cost must be an array of numbers ({exc})') from None
+    if checked.shape != shape:
+        raise InvalidMapError(f'cost shape {checked.shape} != grid shape {shape}')
+    in_range = (checked >= 0.0) & (checked < 1.0)  # False for NaN
+    if not in_range.all():
+        bad = checked[~in_range][0]
+        raise InvalidMapError(f'cost must be finite and in [0, 1), found {bad}')
+    checked.setflags(write=False)
+    return checked
+
+
 def _cell_index(position_cells: float, size: int) -> int:
     """Floor a position to a cell index, clamped to ``-1..size`` (far outside stays outside)."""
     if not position_cells >= 0.0:  # also NaN from inf - inf
@@ -73,6 +94,10 @@ class GridMap:
         Cell size [m/cell], finite and > 0.
     origin_x_m, origin_y_m : float
         World position [m] of the lower-left corner of cell (0, 0).
+    cost : array_like of float, shape (height, width), optional
+        The cost layer, finite and in [0, 1) (:func:`.costs.cost_layer`),
+        copied into a read-only float32 array; None (the default) means no
+        cost.  Blocked cells may have any value in range.
 
     """
 
@@ -80,6 +105,7 @@ class GridMap:
     resolution_m: float = 1.0
     origin_x_m: float = 0.0
     origin_y_m: float = 0.0
+    cost: NDArray[np.float32] | None = None
 
     def __post_init__(self) -> None:
         blocked = np.array(self.blocked, dtype=bool, copy=True)
@@ -99,6 +125,8 @@ class GridMap:
             object.__setattr__(self, name, value)
         if self.resolution_m <= 0.0:
             raise InvalidMapError(f'resolution_m must be > 0, got {self.resolution_m}')
+        if self.cost is not None:
+            object.__setattr__(self, 'cost', _checked_cost(self.cost, blocked.shape))
 
     @classmethod
     def from_occupancy(cls, data: ArrayLike, width: int, height: int, resolution_m: float,
@@ -123,9 +151,12 @@ class GridMap:
         origin_yaw_rad : float
             Must be 0: rotated maps are refused.
         occupied_threshold : int
-            Values ``>= occupied_threshold`` are blocked (1..100).
+            Values ``>= occupied_threshold`` are blocked (1..100).  Values
+            below it become the cost layer ``value / occupied_threshold``
+            (:func:`.costs.cost_from_occupancy`) when any of them is > 0, as
+            in a Nav2 costmap; a map of only 0, 100 and -1 gets no cost.
         allow_unknown : bool
-            Treat unknown cells as free.
+            Treat unknown cells as free (their cost is 0).
         max_cells : int
             Largest accepted ``width * height``; checked before any allocation.
 
@@ -171,10 +202,12 @@ class GridMap:
             if low < -1 or high > 100:
                 raise InvalidMapError(
                     f'occupancy values must be -1 (unknown) or 0..100, found {low}..{high}')
-        blocked = occupancy_to_blocked(values.reshape(height, width),
-                                       occupied_threshold=int(occupied_threshold),
+        values = values.reshape(height, width)
+        blocked = occupancy_to_blocked(values, occupied_threshold=int(occupied_threshold),
                                        allow_unknown=bool(allow_unknown))
-        return cls(blocked, resolution_m, origin_x_m, origin_y_m)
+        cost = cost_from_occupancy(values, int(occupied_threshold))
+        return cls(blocked, resolution_m, origin_x_m, origin_y_m,
+                   cost if cost.any() else None)
 
     @property
     def height(self) -> int:
@@ -232,8 +265,25 @@ class GridMap:
         return xy
 
     def with_blocked(self, blocked: ArrayLike) -> GridMap:
-        """Return a grid with the same geometry and another blocked mask."""
+        """Return a grid with the same geometry and cost layer and another blocked mask."""
         blocked = np.asarray(blocked, dtype=bool)
         if blocked.shape != self.shape:
             raise InvalidMapError(f'blocked mask shape {blocked.shape} != grid {self.shape}')
-        return GridMap(blocked, self.resolution_m, self.origin_x_m, self.origin_y_m)
+        return GridMap(blocked, self.resolution_m, self.origin_x_m, self.origin_y_m, self.cost)
+
+    def with_cost(self, cost: ArrayLike | None) -> GridMap:
+        """
+        Return a grid with the same geometry and blocked mask and another cost layer.
+
+        Parameters
+        ----------
+        cost : array_like of float, shape (height, width), or None
+            The new cost layer, finite and in [0, 1); None removes it.
+
+        Raises
+        ------
+        InvalidMapError
+            If the shape or a value is wrong.
+
+        """
+        return GridMap(self.blocked, self.resolution_m, self.origin_x_m, self.origin_y_m, cost)

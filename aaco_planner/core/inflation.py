@@ -85,6 +85,10 @@ def inflate(grid: GridMap, robot_radius_m: float) -> GridMap:
     """
     Return ``grid`` with its obstacles inflated by ``robot_radius_m``.
 
+    The geometry and the cost layer (``grid.cost``) are kept as they are:
+    the cost layer is computed from the raw map (:func:`.costs.cost_layer`),
+    before inflation, and newly blocked cells keep their cost.
+
     Parameters
     ----------
     grid : GridMap
