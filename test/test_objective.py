@@ -198,7 +198,7 @@ def test_clearance_tells_the_robot_radius_from_one_centimetre_less():
 
 
 def mean_over_wall_offsets(function, distance_m, spacing_m=0.05):
-    """Mean of ``function(d)`` along a line ``distance_m`` from a row of centres ``spacing_m`` apart."""
+    """Average ``function`` of the distance along a line parallel to a row of centres."""
     along = np.linspace(0.0, spacing_m / 2, 100_001)  # distance to the nearest centre along
     return float(np.mean(function(np.hypot(distance_m, along))))
 
