@@ -225,3 +225,16 @@ def test_from_occupancy_reads_a_costmap_and_ignores_a_binary_map():
     assert GridMap.from_occupancy(binary, 3, 2, 0.05).cost is None
     # A value between free and occupied in a map_server map is a cost too.
     assert GridMap.from_occupancy(np.array([0, 30], np.int8), 2, 1, 0.05).cost is not None
+
+
+@pytest.mark.parametrize('seed', range(4))
+@pytest.mark.parametrize('resolution_m, robot_radius_m', [(0.05, 0.3), (0.05, 0.25), (0.1, 0.35),
+                                                         (0.03, 0.3)])
+def test_the_full_cost_band_is_what_inflation_blocks(seed, resolution_m, robot_radius_m):
+    # "Blocked after inflation" and "inside the robot radius" are the same cells, ties included
+    # (0.25 m at 0.05 m/cell is 5 cells, reached at offsets (3, 4) and (5, 0)).
+    rng = np.random.default_rng(seed)
+    blocked = rng.random((30, 40)) < 0.02
+    layer = cost_layer(blocked, resolution_m, robot_radius_m, robot_radius_m + 0.25, 3.0)
+    inflated = inflate(GridMap(blocked, resolution_m), robot_radius_m).blocked
+    np.testing.assert_array_equal(layer == np.float32(MAX_COST), inflated)
