@@ -238,3 +238,15 @@ def test_the_full_cost_band_is_what_inflation_blocks(seed, resolution_m, robot_r
     layer = cost_layer(blocked, resolution_m, robot_radius_m, robot_radius_m + 0.25, 3.0)
     inflated = inflate(GridMap(blocked, resolution_m), robot_radius_m).blocked
     np.testing.assert_array_equal(layer == np.float32(MAX_COST), inflated)
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_cost_layer_kernel_agrees_with_inflation_cost_of_the_distance(seed):
+    rng = np.random.default_rng(seed)
+    blocked = rng.random((35, 45)) < rng.choice([0.005, 0.02, 0.1])
+    resolution_m = float(rng.choice([0.03, 0.05, 0.1]))
+    robot, reach, scale = 0.3, float(rng.uniform(0.31, 1.5)), float(rng.uniform(0.0, 10.0))
+    layer = cost_layer(blocked, resolution_m, robot, reach, scale)
+    reference = inflation_cost(distance_to_obstacles(blocked) * resolution_m, robot, reach, scale)
+    np.testing.assert_allclose(layer, reference, rtol=1e-6, atol=0)
+    assert ((layer > 0) == (reference > 0)).all()

@@ -113,9 +113,27 @@ def _squared_edt(blocked):
     return out
 
 
+@kernel
+def _inflation_layer(squared_cells, resolution_m, robot_radius_m, inflation_radius_m,
+                     cost_scaling_factor, max_cost):
+    """Return :func:`inflation_cost` of ``sqrt(squared_cells) * resolution_m`` as float32."""
+    height, width = squared_cells.shape
+    out = np.zeros((height, width), np.float32)
+    reach = inflation_radius_m + _REACH_SLACK_M
+    for r in range(height):
+        for c in range(width):
+            d = math.sqrt(squared_cells[r, c]) * resolution_m
+            if d < robot_radius_m:
+                out[r, c] = max_cost
+            elif d <= reach:
+                out[r, c] = min(math.exp(-cost_scaling_factor * (d - robot_radius_m)), max_cost)
+    return out
+
+
 @register_warm_up
 def _warm_up() -> None:
-    _squared_edt(np.array([[True, False], [False, False]]))
+    squared = _squared_edt(np.array([[True, False], [False, False]]))
+    _inflation_layer(squared, 1.0, 0.5, 1.5, 3.0, MAX_COST)
 
 
 def distance_to_obstacles(blocked: ArrayLike) -> NDArray[np.float64]:
@@ -302,7 +320,9 @@ def cost_layer(raw_blocked: ArrayLike, resolution_m: float, robot_radius_m: floa
     reach = _check_number('inflation_radius_m', inflation_radius_m)
     scale = _check_number('cost_scaling_factor', cost_scaling_factor)
     if reach > robot and blocked.any():
-        layer = inflation_cost(distance_to_obstacles(blocked) * resolution, robot, reach, scale)
+        # One pass from the squared transform: no float64 temporaries of the map's size.
+        layer = _inflation_layer(_squared_edt(np.ascontiguousarray(blocked)), resolution,
+                                 robot, reach, scale, MAX_COST)
     else:
         layer = np.zeros(blocked.shape, dtype=np.float32)
     if occupancy_cost is not None:
