@@ -228,8 +228,8 @@ def test_from_occupancy_reads_a_costmap_and_ignores_a_binary_map():
 
 
 @pytest.mark.parametrize('seed', range(4))
-@pytest.mark.parametrize('resolution_m, robot_radius_m', [(0.05, 0.3), (0.05, 0.25), (0.1, 0.35),
-                                                         (0.03, 0.3)])
+@pytest.mark.parametrize('resolution_m, robot_radius_m',
+                         [(0.05, 0.3), (0.05, 0.25), (0.1, 0.35), (0.03, 0.3)])
 def test_the_full_cost_band_is_what_inflation_blocks(seed, resolution_m, robot_radius_m):
     # "Blocked after inflation" and "inside the robot radius" are the same cells, ties included
     # (0.25 m at 0.05 m/cell is 5 cells, reached at offsets (3, 4) and (5, 0)).
