@@ -34,19 +34,25 @@ def test_choice_tables():
     by_name = {f.name: f for f in CONFIG_FIELDS}
     assert by_name['algorithm'].choices == ALGORITHMS == ('aaco', 'aco', 'astar')
     assert set(by_name['heuristic'].choices) == set(HEURISTICS) == {
-        'goal', 'bidirectional', 'bidirectional_enhanced'}
+        'goal', 'bidirectional', 'bidirectional_enhanced', 'detour'}
     assert set(by_name['smoothing'].choices) == set(SMOOTHING_MODES) == {
         'exact', 'sampled', 'none'}
 
 
-def test_paper_defaults():
+def test_paper_parameters_by_default_and_the_paper_preset():
     cfg = PlannerConfig()
     assert (cfg.alpha, cfg.beta, cfg.rho, cfg.q, cfg.ant_count, cfg.max_iterations) == \
         (1.0, 7.0, 0.9, 1.0, 50, 100)
     assert (cfg.tau_base, cfg.tau_astar, cfg.elite_weight, cfg.pruning_k) == (2.0, 15.0, 2.0, 5)
     assert cfg.algorithm == 'aaco' and cfg.smoothing == 'exact' and cfg.astar_init
-    # The paper's rules by default; ours are options.
-    assert (cfg.astar_connectivity, cfg.shortcut, cfg.deposit_length) == (8, 'greedy', 'raw')
+    # The default heuristic is ours (the paper's dies on large maps); the paper
+    # preset has the paper's rules.
+    assert cfg.heuristic == 'detour'
+    paper = PlannerConfig.preset('paper')
+    assert (paper.heuristic, paper.astar_connectivity, paper.shortcut, paper.deposit_length) \
+        == ('bidirectional_enhanced', 8, 'greedy', 'raw')
+    assert PlannerConfig.preset('aaco') == paper
+    assert PlannerConfig.preset('default') == cfg
 
 
 @pytest.mark.parametrize('name', sorted(PRESETS))
@@ -65,7 +71,6 @@ def test_traditional_preset_switches_everything_off():
     assert cfg.pruning_k == 8
     assert cfg.stagnation_limit == 0
     assert cfg.smoothing == 'none'
-    assert PlannerConfig.preset('aaco') == PlannerConfig()
 
 
 def test_preset_overrides_and_unknown_preset():
@@ -164,10 +169,11 @@ def test_cross_field_tau():
 
 
 def test_cross_field_enhanced_heuristic():
+    enhanced = 'bidirectional_enhanced'
     with pytest.raises(InvalidConfigError, match='w_start'):
-        PlannerConfig(w_start=0.0, w_goal=0.0)
+        PlannerConfig(w_start=0.0, w_goal=0.0, heuristic=enhanced)
     with pytest.raises(InvalidConfigError, match='heuristic_epsilon'):
-        PlannerConfig(w_start=0.0, heuristic_epsilon=0.0)
+        PlannerConfig(w_start=0.0, heuristic_epsilon=0.0, heuristic=enhanced)
     assert PlannerConfig(w_start=0.0, w_goal=0.0, heuristic='goal').w_goal == 0.0
     assert PlannerConfig(w_start=0.5, heuristic_epsilon=0.0).heuristic_epsilon == 0.0
 

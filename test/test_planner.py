@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -11,6 +13,7 @@ from aaco_planner.core import (GoalOccupiedError, GoalOutsideMapError, GridMap, 
                                InvalidConfigError, NoPathError, PlannerConfig, PlanningError,
                                StartOccupiedError, StartOutsideMapError)
 from aaco_planner.core.astar import astar, path_length
+from aaco_planner.core.errors import PlanningTimeoutError
 from aaco_planner.core.line_of_sight import segments_clear
 from aaco_planner.core.planner import coarsen, effective_config, nearest_free_cell, plan, \
     plan_world
@@ -214,9 +217,9 @@ def test_integral_floats_and_numpy_ints_accepted():
 def test_no_path():
     with pytest.raises(NoPathError) as info:
         plan(_walled(), (4, 0), (4, 8), PlannerConfig(**FAST))
-    assert '(4, 0)' in str(info.value) and '(4, 8)' in str(info.value)
+    assert '(row 4, col 0)' in str(info.value) and '(row 4, col 8)' in str(info.value)
     assert info.value.code == 'no_path'
-    with pytest.raises(NoPathError, match='dead ants'):
+    with pytest.raises(NoPathError, match='no ant reached the goal'):
         plan(_walled(), (4, 0), (4, 8), PlannerConfig.preset('traditional', ant_count=3,
                                                              max_iterations=3))
 
@@ -307,15 +310,43 @@ def test_invalid_config_is_a_planning_error():
 # Anytime budget
 
 
-def test_tiny_budget_gives_timeout_with_a_safe_path():
-    grid = _connected(6, 30, 0.2)
-    result = plan(grid, (0, 0), (29, 29), PlannerConfig(max_planning_time_s=1e-6, seed=2))
+def test_budget_out_in_the_colony_gives_timeout_with_a_safe_path():
+    grid = _connected(6, 60, 0.2)
+    # A colony that would run for minutes; the guide takes milliseconds.
+    config = PlannerConfig(max_planning_time_s=0.3, seed=2, ant_count=1000,
+                           max_iterations=10000, stagnation_limit=0)
+    t0 = time.perf_counter()
+    result = plan(grid, (0, 0), (59, 59), config)
+    assert time.perf_counter() - t0 < 5.0
     assert result.status == 'timeout'
-    assert 'max_planning_time_s' in result.reason
-    assert_consistent(grid, result, (0, 0), (29, 29))
-    assert result.iterations_run < 100
-    ref = plan(grid, (0, 0), (29, 29), PlannerConfig(algorithm='astar'))
+    assert 'budget ran out' in result.reason
+    assert_consistent(grid, result, (0, 0), (59, 59))
+    assert result.iterations_run < 10000
+    ref = plan(grid, (0, 0), (59, 59), PlannerConfig(algorithm='astar'))
     assert result.length_cells <= ref.length_cells + 1e-9
+
+
+def test_budget_out_before_any_path_is_a_timeout_error():
+    grid = _connected(6, 30, 0.2)
+    with pytest.raises(PlanningTimeoutError) as info:
+        plan(grid, (0, 0), (29, 29), PlannerConfig(max_planning_time_s=1e-9, seed=2))
+    assert info.value.code == 'timeout'
+
+
+def test_budget_callable_overrides_the_config_while_the_plan_runs():
+    grid = _connected(6, 60, 0.2)
+    config = PlannerConfig(max_planning_time_s=0.0, seed=2, ant_count=1000,
+                           max_iterations=10000, stagnation_limit=0)
+    budget = {'s': 0.0}
+    timer = threading.Timer(0.3, lambda: budget.update(s=0.5))
+    timer.start()
+    t0 = time.perf_counter()
+    try:
+        result = plan(grid, (0, 0), (59, 59), config, budget_s=lambda: budget['s'])
+    finally:
+        timer.cancel()
+    # No budget at the start; the one set at 0.3 s (0.5 s from the plan's start) ends it.
+    assert result.status == 'timeout' and time.perf_counter() - t0 < 5.0
 
 
 def test_generous_budget_is_success():

@@ -26,6 +26,7 @@ from aaco_planner.core import (CONFIG_FIELDS, GoalOccupiedError, GoalOutsideMapE
                                inflate, InvalidConfigError, NoPathError, PlannerConfig,
                                PlanningError, StartOccupiedError, StartOutsideMapError,
                                validation_problems)
+from aaco_planner.core.errors import PlanningTimeoutError
 from aaco_planner.core.astar import astar, path_length
 from aaco_planner.core.line_of_sight import segments_clear, segments_clear_sampled
 from aaco_planner.core.planner import nearest_free_cell, plan
@@ -183,6 +184,8 @@ def check_error(grid, start, goal, config, err):
         if config.algorithm != 'aco':     # traditional ants may all die; A* may not
             with pytest.raises(NoPathError):
                 astar(grid.blocked, s, g)
+    elif isinstance(err, PlanningTimeoutError):
+        assert config.max_planning_time_s > 0.0, 'a timeout without a budget'
     else:
         raise AssertionError(f'unexpected error type {type(err).__name__}: {err}')
 

@@ -1,5 +1,5 @@
 """
-The planning core: numpy and the standard library only, no ROS.
+The planning core: numpy, numba and the standard library only, no ROS.
 
 Typical use::
 
@@ -12,15 +12,15 @@ Typical use::
 from .config import CONFIG_FIELDS, ConfigField, PlannerConfig, PRESETS, validation_problems
 from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidConfigError,
                      InvalidMapError, NoPathError, PlanningCancelledError, PlanningError,
-                     StartOccupiedError,
-                     StartOutsideMapError)
+                     PlanningTimeoutError, StartOccupiedError, StartOutsideMapError)
 from .grid import DEFAULT_MAX_MAP_CELLS, GridMap
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
 
 __all__ = [
     'CONFIG_FIELDS', 'ConfigField', 'PlannerConfig', 'PRESETS', 'validation_problems',
     'GoalOccupiedError', 'GoalOutsideMapError', 'InvalidConfigError', 'InvalidMapError',
-    'NoPathError', 'PlanningCancelledError', 'PlanningError', 'StartOccupiedError',
+    'NoPathError', 'PlanningCancelledError', 'PlanningError', 'PlanningTimeoutError',
+    'StartOccupiedError',
     'StartOutsideMapError',
     'DEFAULT_MAX_MAP_CELLS', 'GridMap', 'PlanResult', 'STATUS_SUCCESS', 'STATUS_TIMEOUT',
 ]
@@ -29,8 +29,8 @@ from .inflation import inflate, inflate_mask  # noqa: E402
 from .line_of_sight import segment_is_clear, segments_clear, segments_clear_sampled  # noqa: E402
 from .astar import astar, path_length  # noqa: E402
 from .smoothing import path_is_clear, smooth_path  # noqa: E402
-from .planner import nearest_free_cell, plan, plan_world  # noqa: E402
+from .planner import nearest_free_cell, plan, Planner, plan_world  # noqa: E402
 
 __all__ += ['inflate', 'inflate_mask', 'segment_is_clear', 'segments_clear',
             'segments_clear_sampled', 'astar', 'path_length', 'path_is_clear', 'smooth_path',
-            'nearest_free_cell', 'plan', 'plan_world']
+            'nearest_free_cell', 'plan', 'Planner', 'plan_world']

@@ -36,7 +36,7 @@ from .config import PlannerConfig
 from .errors import PlanningCancelledError
 from .heuristics import HEURISTIC_REGISTRY
 from .jit import kernel, register_warm_up
-from .astar import path_length
+from .moves import path_length
 from .smoothing import smooth_paths
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
@@ -178,6 +178,8 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
             side_b[m] = dc[m]
     sr, sc = start // stride, start % stride
     gr, gc = goal // stride, goal % stride
+    beta_int = int(beta)
+    linear = alpha == 1.0 and heur_code == 3 and beta == beta_int and beta_int <= 32
     path = np.empty(n_region + 1, dtype=np.int64)
     slots = np.empty(n_region + 1, dtype=np.int8)
     cap = 1024
@@ -237,14 +239,11 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
                     if detour < 0.0:
                         detour = 0.0
                     key = detour
-                    log_eta_b = -beta * math.log1p(detour)
+                    value = detour
                 else:
                     key = math.hypot(nr - gr, ncol - gc)
-                    log_eta_b = beta * _node_log_eta(heur_code, nr, ncol, sr, sc, gr, gc,
-                                                     w_start, w_goal, epsilon, gamma)
-                t = tau[base + m] * tau_scale
-                if t < 1e-150:
-                    t = 1e-150
+                    value = beta * _node_log_eta(heur_code, nr, ncol, sr, sc, gr, gc,
+                                                 w_start, w_goal, epsilon, gamma)
                 # Insertion by pruning key (stable in move order), so the first K are kept.
                 j = nc
                 while j > 0 and cand_key[j - 1] > key:
@@ -254,19 +253,42 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
                     j -= 1
                 cand_slot[j] = m
                 cand_key[j] = key
-                cand_w[j] = alpha * math.log(t) + log_eta_b
+                cand_w[j] = value
                 nc += 1
             if nc == 0:
                 break
             k = nc if nc < prune_k else prune_k
-            top = cand_w[0]
-            for j in range(1, k):
-                if cand_w[j] > top:
-                    top = cand_w[j]
             total = 0.0
-            for j in range(k):
-                cand_w[j] = math.exp(cand_w[j] - top)
-                total += cand_w[j]
+            if linear:
+                # alpha 1 and an integer beta: tau / (1 + detour)**beta by multiplication.
+                for j in range(k):
+                    t = tau[base + cand_slot[j]] * tau_scale
+                    if t < 1e-150:
+                        t = 1e-150
+                    x = 1.0 + cand_w[j]
+                    p = 1.0
+                    for _ in range(beta_int):
+                        p *= x
+                    cand_w[j] = t / p
+                    total += cand_w[j]
+            if not (total > 0.0 and total < np.inf):
+                # Log space: any alpha and beta without overflow or underflow.
+                top = -np.inf
+                for j in range(k):
+                    t = tau[base + cand_slot[j]] * tau_scale
+                    if t < 1e-150:
+                        t = 1e-150
+                    if heur_code == 3:
+                        le = -beta * math.log1p(cand_key[j])
+                    else:
+                        le = cand_w[j]
+                    cand_w[j] = alpha * math.log(t) + le
+                    if cand_w[j] > top:
+                        top = cand_w[j]
+                total = 0.0
+                for j in range(k):
+                    cand_w[j] = math.exp(cand_w[j] - top)
+                    total += cand_w[j]
             u = _next_random(state) * total
             pick = k - 1
             acc = 0.0
@@ -621,8 +643,8 @@ def _smoothed_scores(blocked: NDArray[np.bool_], region: ColonyRegion,
 @register_warm_up
 def _warm_up() -> None:
     blocked = np.zeros((4, 4), dtype=bool)
-    config = PlannerConfig(heuristic='goal', max_iterations=1, ant_count=2, seed=0,
-                           smoothing='none')
+    config = PlannerConfig(heuristic='goal', max_iterations=1, stagnation_limit=1,
+                           ant_count=2, seed=0, smoothing='none')
     run_colony(blocked, (0, 0), (3, 3), config, np.random.default_rng(0))
     field = np.zeros((4, 4))
     config = config.replace(heuristic='detour')

@@ -16,7 +16,10 @@ The stages of a plan, each in its own function below:
 4. *colony*: the ants, seeded with the guide;
 5. *selection*: the guide and the colony's distinct iteration-best paths are
    smoothed and the shortest is returned, so the result is never longer than
-   guide + smoothing.
+   guide + smoothing.  With ``shortcut='optimal'`` all are smoothed greedily
+   first and only the guide and the best two colony paths by that length are
+   smoothed optimally (optimal shortcutting costs tens of milliseconds on a
+   long path); the guide is always among them.
 
 ``max_planning_time_s`` (or the caller's ``budget_s``) bounds every stage:
 when it runs out in the colony, the best paths so far are smoothed and the
@@ -55,6 +58,9 @@ __all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell', 
 
 # Colony paths kept for the final smoothed-length comparison (besides the guide's).
 _COLONY_CANDIDATES = 6
+# With optimal shortcuts: colony candidates smoothed optimally (besides the guide),
+# the best by their greedy-smoothed length.
+_OPTIMAL_FINALISTS = 2
 # How far (coarse cells) a blocked coarse endpoint looks for a visible free one.
 _COARSE_ENDPOINT_REACH = 2
 
@@ -384,10 +390,16 @@ class Planner:
         The planning grid comes back with the goal the guide plans to: a cached
         goal one cell from the requested one, which ``tail`` then names.
         """
-        wants_field = (config.algorithm != 'astar'
-                       and HEURISTIC_REGISTRY[config.heuristic].needs_field)
+        heuristic_field = HEURISTIC_REGISTRY[config.heuristic].needs_field
         wants_guide = config.algorithm in ('aaco', 'astar')
         corridor = config.corridor_radius_cells > 0 and config.algorithm == 'aaco'
+        # The field serves the colony's heuristic and, with 8 moves and no corridor, gives
+        # the guide too; 'astar' (guide + smoothing) takes the same guide as 'aaco', so
+        # A*-ACO is never longer than it.
+        field_guide = (heuristic_field and config.astar_connectivity == 8
+                       and config.corridor_radius_cells == 0)
+        wants_field = heuristic_field and (config.algorithm == 'aaco' or (
+            config.algorithm == 'astar' and field_guide))
         cells = cost = field = mask = None
         state = None
         tail = None
@@ -409,7 +421,7 @@ class Planner:
         t0 = time.perf_counter()
         # A* runs when the guide cannot come from the field: 16-connected moves, a corridor
         # (the field is then computed inside it), or no field at all.
-        if wants_guide and (config.astar_connectivity == 16 or corridor or not wants_field):
+        if wants_guide and not (field_guide and wants_field):
             cells, cost = astar(pgrid.blocked, pgrid.start, pgrid.goal, stop=stop,
                                 connectivity=config.astar_connectivity)
             times['astar'] = time.perf_counter() - t0
@@ -495,10 +507,23 @@ class Planner:
         # The final smoothing completes even when the budget has run out; only a
         # cancellation stops it.
         with StopSignal(should_stop) as cancel_only:
+            raws = [raw for raw, _, _ in candidates]
             smoothed_all, fell_back = smooth_paths(
-                pgrid.blocked, [raw for raw, _, _ in candidates], config.smoothing,
-                config.los_sample_step, config.shortcut, stop=cancel_only,
-                return_fallback=True)
+                pgrid.blocked, raws, config.smoothing, config.los_sample_step, 'greedy',
+                stop=cancel_only, return_fallback=True)
+            if config.shortcut == 'optimal':
+                # Optimal shortcutting costs tens of ms a long path: rank the colony's
+                # candidates by their greedy-smoothed length, then smooth the guide and
+                # the best few optimally.
+                order = sorted(range(1 if guide.cells is not None else 0, len(candidates)),
+                               key=lambda k: path_length(smoothed_all[k]))
+                finalists = ([0] if guide.cells is not None else []) + \
+                    order[:_OPTIMAL_FINALISTS]
+                candidates = [candidates[k] for k in finalists]
+                smoothed_all, fell_back = smooth_paths(
+                    pgrid.blocked, [raws[k] for k in finalists], config.smoothing,
+                    config.los_sample_step, 'optimal', stop=cancel_only,
+                    return_fallback=True)
             best = None
             for (raw, source, iteration), smoothed, fb in zip(candidates, smoothed_all,
                                                               fell_back):
@@ -529,7 +554,7 @@ class Planner:
             notes.append(f'shortcut {config.shortcut} hit its work cap and fell back to greedy')
         timed_out = outcome is not None and outcome.timed_out
         if outcome is None:
-            reason = 'A* path with line-of-sight smoothing'
+            reason = 'guide path (A*) with line-of-sight smoothing'
         else:
             reason = (f'{outcome.stop_reason}; returned the {source} path'
                       + ('' if source == 'astar' else f' first found at iteration {iteration}'))
