@@ -1,5 +1,5 @@
 """
-The full-resolution engine (issue 9): real maps, memory, a 16 M-cell warehouse, paper maps, start-up.
+The full-resolution engine (issue 9): real maps, memory, a 16 M-cell map, paper maps, start-up.
 
 Every figure is measured in this run: times are medians of repeated plans
 (interleaved per pair), ratios compare rows of the same run, peak memory is

@@ -21,6 +21,7 @@ plus ``e Q / L_best`` on the moves of the best path so far (elite).  An ant
 with no allowed move is dead and deposits nothing; a walk cannot be longer
 than the region, since visited cells are tabu.  Pheromone is read as at least
 ``TAU_FLOOR`` so that strong evaporation cannot underflow it to zero (ours).
+
 """
 
 from __future__ import annotations
@@ -158,7 +159,8 @@ def _next_random(state):
     x ^= x << np.uint64(25)
     x ^= x >> np.uint64(27)
     state[0] = x
-    return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    mixed = (x * np.uint64(2685821657736338717)) >> np.uint64(11)
+    return float(mixed) * (1.0 / 9007199254740992.0)
 
 
 @kernel
@@ -356,7 +358,7 @@ def _seed_path(tau, region_of, cells, slots, value, at_least):
 
 @kernel
 def _cells_to_moves(flat, width, dr, dc):
-    """Padded flat path (8-connected) -> move slot per step (-1 where not a move)."""
+    """Return the move slot of each step of a padded flat 8-connected path (-1: none)."""
     stride = width + 2
     slots = np.full(flat.size, -1, dtype=np.int8)
     for s in range(flat.size - 1):
@@ -473,8 +475,9 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         For callers without a StopSignal (one is made for the run).
     initial_tau : ndarray of float32, shape (N * 8,), optional
         Pheromone to start from (a warm start: the last plan's to the same goal
-        on the same region), evaporated once and kept at least ``tau_base``;
-        the guide's moves are then raised to at least ``tau_astar``.
+        on the same region), mapped linearly onto ``tau_base`` (none) ..
+        ``tau_astar`` (its strongest move); the guide's moves are then raised
+        to at least ``tau_astar``.
     keep_tau : bool
         Return the final pheromone in :attr:`ColonyOutcome.tau`.
 
@@ -500,8 +503,12 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                   if field is not None else np.zeros(1))
     warm = initial_tau is not None and initial_tau.shape == (n_region * 8,)
     if warm:
-        tau = np.maximum(initial_tau * np.float32(1.0 - config.rho),
-                         np.float32(config.tau_base))
+        # The cached pattern on the A* seeding's scale: tau_base where the last colony left
+        # nothing, tau_astar on its strongest moves.
+        top = float(initial_tau.max())
+        spread = (config.tau_astar - config.tau_base) / top if top > 0 else 0.0
+        tau = (np.float32(config.tau_base) + initial_tau * np.float32(spread)).astype(
+            np.float32)
     else:
         tau = np.full(n_region * 8, config.tau_base, dtype=np.float32)
     scale = 1.0

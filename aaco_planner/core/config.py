@@ -111,8 +111,13 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 'when any of its cells is); 1 is off', 1, 15),
     ConfigField('warm_start', bool, False,
                 'ours: a replan to a goal whose state is cached (Planner with a replan '
-                'cache, the node) starts the colony from that plan\'s pheromone, evaporated '
-                'once, instead of the A* seeding alone'),
+                'cache, the node) starts the colony from that plan\'s pheromone (its pattern '
+                'scaled onto tau_base..tau_astar) as well as the A* seeding'),
+    ConfigField('replan_iterations', int, 0,
+                'ours: colony iterations of a replan that reuses the cached state of its '
+                'goal (the guide is a walk down the cached field and the rest of the last path '
+                'to it is a candidate; with warm_start the ants start from that goal\'s '
+                'pheromone); 0 smooths those candidates without a colony', 0, 10000),
     ConfigField('corridor_radius_cells', int, 0,
                 'restrict the colony to cells within this distance of the A* path '
                 '[planning cells]; 0 is the whole map', 0, 100000),
@@ -158,7 +163,7 @@ class _ConfigMethods:
     @classmethod
     def preset(cls, name: str, **overrides: Any):
         """
-        Return the named preset (see :data:`PRESETS`) with ``overrides`` applied.
+        Return a configuration of :data:`PRESETS` with ``overrides`` applied.
 
         ``'default'`` is the measured best configuration, ``'paper'`` the
         paper's A*-ACO rules (``'aaco'`` is the same), ``'traditional'`` the

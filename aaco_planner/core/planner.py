@@ -43,8 +43,8 @@ from numpy.typing import NDArray
 from .astar import astar, path_length
 from .colony import ColonyOutcome, make_region, padded_free, run_colony
 from .config import PlannerConfig, PRESETS
-from .errors import (GoalOccupiedError, GoalOutsideMapError, NoPathError, StartOccupiedError,
-                     StartOutsideMapError)
+from .errors import (GoalOccupiedError, GoalOutsideMapError, NoPathError, PlanningError,
+                     StartOccupiedError, StartOutsideMapError)
 from .field import cost_to_go, descend
 from .grid import GridMap
 from .heuristics import HEURISTIC_REGISTRY
@@ -54,10 +54,17 @@ from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
 from .smoothing import path_is_clear, smooth_path, smooth_paths
 from .stop import StopSignal
 
-__all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell', 'effective_config', 'coarsen']
+__all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell',
+           'effective_config', 'coarsen']
 
 # Colony paths kept for the final smoothed-length comparison (besides the guide's).
 _COLONY_CANDIDATES = 6
+# A replan keeps the rest of the last path when its start is this close to it [cells].
+_LAST_PATH_REACH = 3.0
+# ... or the raw path when its nearest cell is this close [cells].
+_LAST_RAW_REACH = 20.0
+# ... and joins it at the first of this many next points it sees.
+_LAST_PATH_JOINS = 16
 # With optimal shortcuts: colony candidates smoothed optimally (besides the guide),
 # the best by their greedy-smoothed length.
 _OPTIMAL_FINALISTS = 2
@@ -193,17 +200,36 @@ class _GoalState:
     """What a plan to one goal leaves for the next plans to it."""
 
     field: NDArray[np.float32]
-    region: object = None
-    tau: NDArray[np.float32] | None = None
+    #: The last returned waypoints to this goal (planning-grid cells), or None.
+    last_path: NDArray[np.intp] | None = None
+    #: The raw cell path those waypoints smooth.
+    last_raw: NDArray[np.intp] | None = None
+    #: The last colony's pheromone, sparse: move indices and values (warm_start).
+    tau_index: NDArray[np.int32] | None = None
+    tau_value: NDArray[np.float32] | None = None
 
     @property
     def nbytes(self) -> int:
         total = self.field.nbytes
-        if self.region is not None:
-            total += self.region.region_of.nbytes + self.region.cells.nbytes
-        if self.tau is not None:
-            total += self.tau.nbytes
+        for part in (self.last_path, self.last_raw, self.tau_index, self.tau_value):
+            if part is not None:
+                total += part.nbytes
         return total
+
+    def keep_tau(self, tau: NDArray[np.float32] | None) -> None:
+        """Keep the moves the colony marked (above the untouched level), sparsely."""
+        if tau is None or not len(tau):
+            self.tau_index = self.tau_value = None
+            return
+        index = np.flatnonzero(tau > tau.min() * (1.0 + 1e-3)).astype(np.int32)
+        self.tau_index, self.tau_value = index, tau[index]
+
+    def dense_tau(self, size: int) -> NDArray[np.float32] | None:
+        if self.tau_index is None or (len(self.tau_index) and self.tau_index[-1] >= size):
+            return None
+        tau = np.zeros(size, dtype=np.float32)
+        tau[self.tau_index] = self.tau_value
+        return tau
 
 
 class ReplanCache:
@@ -212,8 +238,10 @@ class ReplanCache:
 
     The cost-to-go field from a goal does not depend on the start, so a replan
     to the same goal (the robot on its way, Nav2 replanning once a second)
-    needs no search: the guide is a walk down the cached field, and the
-    colony's region and (with ``warm_start``) its pheromone are ready.  Keys
+    needs no search: the guide is a walk down the cached field, the rest of
+    the last path to that goal (from the point nearest the new start) is a
+    candidate too, and with ``warm_start`` the colony starts from the last
+    colony's pheromone (kept sparse: the moves it marked).  Keys
     are the goal cell of the planning grid plus everything the field depends
     on besides the map (the downsample factor); a :class:`Planner` belongs to
     one map, so a new map or a changed robot radius means a new planner and an
@@ -242,7 +270,8 @@ class ReplanCache:
         """Forget every entry."""
         self._entries.clear()
 
-    def lookup(self, rest: tuple, goal: tuple[int, int]) -> tuple[tuple[int, int], _GoalState] | None:
+    def lookup(self, rest: tuple,
+               goal: tuple[int, int]) -> tuple[tuple[int, int], _GoalState] | None:
         """Return ``(cached goal, state)`` for ``goal`` or a goal one cell from it."""
         for dr, dc in ((0, 0), (-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1),
                        (1, 1)):
@@ -458,21 +487,25 @@ class Planner:
         t0 = time.perf_counter()
         free = self.free_padded() if pgrid.factor == 1 else None
         state = guide.state
-        region = state.region if state is not None else None
-        if region is None:
-            region = make_region(pgrid.blocked, guide.region_mask, free_padded=free)
+        region = make_region(pgrid.blocked, guide.region_mask, free_padded=free)
         goal = pgrid.goal
+        if guide.reused:
+            # A replan: the cached field already says where the goal is; a few iterations
+            # (warm-started, with warm_start) re-find the corridor.
+            if config.replan_iterations == 0:
+                return None
+            iterations = min(config.max_iterations, config.replan_iterations)
+            config = config.replace(max_iterations=iterations,
+                                    stagnation_limit=min(config.stagnation_limit, iterations))
         rng = np.random.default_rng(None if config.seed < 0 else config.seed)
-        initial_tau = state.tau if state is not None and config.warm_start else None
+        warm = state is not None and config.warm_start
+        initial_tau = state.dense_tau(len(region.cells) * 8) if warm and guide.reused else None
         outcome = run_colony(pgrid.blocked, pgrid.start, goal, config, rng,
                              region=region, field=guide.field, guide_cells=guide.cells,
                              stop=stop, max_candidates=_COLONY_CANDIDATES,
-                             initial_tau=initial_tau, keep_tau=state is not None)
-        if state is not None:
-            state.region = region
-            state.tau = outcome.tau
-            with self._cache_lock:
-                self.cache.store((pgrid.factor,), goal, state)
+                             initial_tau=initial_tau, keep_tau=warm)
+        if warm:
+            state.keep_tau(outcome.tau)
         times['colony'] = time.perf_counter() - t0
         return outcome
 
@@ -489,6 +522,13 @@ class Planner:
                 if cells.tobytes() not in seen:  # the colony often re-finds the guide
                     seen.add(cells.tobytes())
                     candidates.append((cells, 'colony', iteration))
+        state = guide.state
+        if guide.reused and state.last_path is not None and pgrid.factor == 1:
+            rest = _rest_of_last_path(pgrid.blocked, state.last_path, pgrid.start)
+            if rest is None:
+                rest = _rest_of_last_raw(pgrid.blocked, state.last_raw, pgrid.start)
+            if rest is not None:
+                candidates.append((rest, 'last_plan', 0))
         if guide.tail is not None:
             # Planned to a cached goal one move away: the move to the asked goal closes it.
             tail = np.array([guide.tail], dtype=np.intp)
@@ -497,6 +537,8 @@ class Planner:
             notes.append(f'reused the cached state of goal {_cell_text(pgrid.goal)}')
         elif guide.reused:
             notes.append('reused the cached cost-to-go field of this goal')
+        if outcome is not None and outcome.warm_started:
+            notes.append('colony warm-started from the cached pheromone')
         if not candidates:
             raise NoPathError(
                 f'no ant reached the goal cell {_cell_text(ends.goal)} from '
@@ -540,6 +582,12 @@ class Planner:
             cancel_only.check('smoothing')
         times['smoothing'] = time.perf_counter() - t0
         _, raw, smoothed, source, iteration, fell = best
+        if state is not None:
+            if pgrid.factor == 1 and guide.tail is None:
+                state.last_path = np.asarray(smoothed, dtype=np.int32)
+                state.last_raw = np.asarray(raw, dtype=np.int32)
+            with self._cache_lock:
+                self.cache.store((pgrid.factor,), pgrid.goal, state)
         if config.smoothing != 'sampled' and not path_is_clear(blocked, smoothed):
             # A safety net: by construction this does not happen; if it ever does,
             # the full-resolution plan is the one to trust.
@@ -553,7 +601,10 @@ class Planner:
         if fell:
             notes.append(f'shortcut {config.shortcut} hit its work cap and fell back to greedy')
         timed_out = outcome is not None and outcome.timed_out
-        if outcome is None:
+        if outcome is None and guide.reused:
+            reason = (f'replan: the guide down the cached field and the rest of the last path, '
+                      f'smoothed; returned the {source} path')
+        elif outcome is None:
             reason = 'guide path (A*) with line-of-sight smoothing'
         else:
             reason = (f'{outcome.stop_reason}; returned the {source} path'
@@ -694,6 +745,59 @@ def _join(start: tuple[int, int], cells: NDArray[np.intp],
     keep = np.ones(len(out), dtype=bool)
     keep[1:] = np.any(out[1:] != out[:-1], axis=1)
     return out[keep]
+
+
+def _rest_of_last_path(blocked: NDArray[np.bool_], last: NDArray[np.integer],
+                       start: tuple[int, int]) -> NDArray[np.intp] | None:
+    """
+    Return ``start`` joined to the rest of the last path to this goal, or None.
+
+    The rest begins after the segment of ``last`` nearest ``start`` (a robot on
+    its way is on or near it, at most ``_LAST_PATH_REACH`` cells off); the
+    joining segment goes to the first of the next few points it sees (exact test).
+    """
+    pts = np.asarray(last, dtype=np.float64)
+    if len(pts) < 2:
+        return None
+    a, b = pts[:-1], pts[1:]
+    d = b - a
+    p = np.asarray(start, dtype=np.float64)
+    t = np.clip(((p - a) * d).sum(axis=1) / np.maximum((d * d).sum(axis=1), 1e-12), 0.0, 1.0)
+    dist = np.hypot(*(a + t[:, None] * d - p).T)
+    i = int(np.argmin(dist))
+    if dist[i] > _LAST_PATH_REACH:
+        return None
+    rest = np.asarray(last[i + 1:], dtype=np.intp)
+    for k in range(min(len(rest), _LAST_PATH_JOINS)):
+        if tuple(rest[k]) == tuple(start):
+            return rest[k:]
+        if segment_is_clear(blocked, start, rest[k]):
+            return np.vstack([np.array([start], dtype=np.intp), rest[k:]])
+    return None
+
+
+def _rest_of_last_raw(blocked: NDArray[np.bool_], raw: NDArray[np.integer] | None,
+                      start: tuple[int, int]) -> NDArray[np.intp] | None:
+    """
+    Return ``start`` joined to the rest of the last raw cell path, or None.
+
+    The join is a short A* from ``start`` to the raw path's cell nearest it (at
+    most ``_LAST_RAW_REACH`` cells away), so the candidate is a valid cell path.
+    """
+    if raw is None or len(raw) < 2:
+        return None
+    cells = np.asarray(raw, dtype=np.intp)
+    dist = np.hypot(cells[:, 0] - start[0], cells[:, 1] - start[1])
+    j = int(np.argmin(dist))
+    if dist[j] > _LAST_RAW_REACH:
+        return None
+    if dist[j] == 0:
+        return cells[j:]
+    try:
+        join, _ = astar(blocked, start, tuple(cells[j]))
+    except PlanningError:
+        return None
+    return np.vstack([join[:-1], cells[j:]])
 
 
 def _is_move(blocked: NDArray[np.bool_], a: tuple[int, int], b: tuple[int, int]) -> bool:
