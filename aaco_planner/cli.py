@@ -20,6 +20,7 @@ start/goal outside the map or occupied), 3 when no path exists.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -29,6 +30,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .core.config import CONFIG_FIELDS, PlannerConfig
+from .core.endpoints import path_with_exact_ends, polyline_length_m
 from .core.errors import InvalidConfigError, InvalidMapError, NoPathError, PlanningError
 from .core.grid import GridMap
 from .core.maps import load_map_server_yaml, load_movingai_map
@@ -49,10 +51,16 @@ _ALGORITHM_PRESETS = {
 _FIELDS = {spec.name: spec for spec in CONFIG_FIELDS}
 _MAP_SERVER_SUFFIXES = ('.yaml', '.yml')
 _MOVINGAI_SUFFIXES = ('.map',)
+#: What ``--png`` writes: a PNG, whatever matplotlib could also do.
+_PICTURE_SUFFIXES = ('.png',)
 
 
 class _UsageError(Exception):
-    """Bad command-line input found after argparse (exit 2)."""
+    """Bad command-line input found after argparse (exit 2), with its error code."""
+
+    def __init__(self, message: str, code: str = 'bad_argument') -> None:
+        super().__init__(message)
+        self.code = code
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -180,9 +188,24 @@ def _load_grid(path_text: str, args: argparse.Namespace) -> tuple[GridMap, str]:
         'Moving AI .map file')
 
 
+def _extent_text(grid: GridMap) -> str:
+    """Return the map's extent in metres and cells, for "outside the map" messages."""
+    x_max = grid.origin_x_m + grid.width * grid.resolution_m
+    y_max = grid.origin_y_m + grid.height * grid.resolution_m
+    return (f'x {grid.origin_x_m:.3f}..{x_max:.3f} m, y {grid.origin_y_m:.3f}..{y_max:.3f} m; '
+            f'cells x 0..{grid.width - 1}, y 0..{grid.height - 1}')
+
+
 def _point_to_cell(grid: GridMap, values: Sequence[str], world: bool,
-                   what: str) -> tuple[int, int]:
-    """Turn ``--start``/``--goal`` X Y into a ``(row, col)`` cell."""
+                   what: str) -> tuple[tuple[int, int], tuple[float, float]]:
+    """
+    Turn ``--start``/``--goal`` X Y into a ``(row, col)`` cell and its exact world point.
+
+    A point outside the map is refused here, with the point as given (not a
+    clamped cell) and the map's extent.  In cell mode the world point is the
+    cell's centre.
+    """
+    code = 'start_outside_map' if what == 'start' else 'goal_outside_map'
     if world:
         try:
             x_m, y_m = (float(v) for v in values)
@@ -191,14 +214,22 @@ def _point_to_cell(grid: GridMap, values: Sequence[str], world: bool,
                 from None
         if not (math.isfinite(x_m) and math.isfinite(y_m)):
             raise _UsageError(f'--{what} must be finite, got {" ".join(values)}')
-        return grid.world_to_cell(x_m, y_m)
+        cell = grid.world_to_cell(x_m, y_m)
+        if not grid.contains(*cell):
+            raise _UsageError(f'{what} ({x_m:.3f}, {y_m:.3f}) m is outside the map '
+                              f'({_extent_text(grid)})', code)
+        return cell, (x_m, y_m)
     try:
         x, y = (int(v) for v in values)
     except ValueError:
         raise _UsageError(
             f'--{what} X Y must be integer cell indices (or use --world for metres), '
             f'got {" ".join(values)}') from None
-    return y, x
+    if not grid.contains(y, x):
+        x_m, y_m = grid.cell_to_world(y, x)
+        raise _UsageError(f'{what} cell x={x} y={y} (centre ({x_m:.3f}, {y_m:.3f}) m) is '
+                          f'outside the map ({_extent_text(grid)})', code)
+    return (y, x), grid.cell_to_world(y, x)
 
 
 def _xy(cell: Sequence[int]) -> list[int]:
@@ -216,7 +247,13 @@ def _finite_or_none(value: float | None) -> float | None:
 
 def _result_json(result, grid: GridMap, args: argparse.Namespace, kind: str,
                  config: PlannerConfig) -> dict[str, Any]:
-    """Return the ``--json`` object of a successful plan."""
+    """
+    Return the ``--json`` object of a successful plan.
+
+    ``path_world`` and ``length_m`` are the final polyline from the exact
+    start to the exact goal (what the node publishes); ``length_cells`` is
+    the planner's length between cell centres.
+    """
     waypoints = np.asarray(result.waypoints_cells).reshape(-1, 2)
     raw = np.asarray(result.raw_cells).reshape(-1, 2)
     return {
@@ -261,8 +298,8 @@ def _summary(result, grid: GridMap) -> str:
     astar_text = f', A* {astar:.2f}' if astar is not None and math.isfinite(astar) else ''
     lines = [
         f'{result.status}: {result.source} path with {len(result.waypoints_cells)} waypoints, '
-        f'{result.length_cells:.2f} cells = {result.length_m:.3f} m '
-        f'(raw {result.raw_length_cells:.2f} cells{astar_text})',
+        f'{result.length_m:.3f} m ({result.length_cells:.2f} cells between cell centres, '
+        f'raw {result.raw_length_cells:.2f}{astar_text})',
         f'  from cell x={result.start_cell[1]} y={result.start_cell[0]} to '
         f'x={result.goal_cell[1]} y={result.goal_cell[0]} on a {grid.width} x {grid.height} '
         f'map at {grid.resolution_m:g} m/cell',
@@ -305,6 +342,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse has printed the usage error (or --help)
         return int(exc.code) if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    if args.png is not None and Path(args.png).suffix.lower() not in _PICTURE_SUFFIXES:
+        return _fail(f'--png writes a PNG picture: give a file name ending in .png, got '
+                     f'{args.png!r}', EXIT_BAD_INPUT, args, 'bad_argument')
     if args.png is not None:
         try:
             import matplotlib  # noqa: F401
@@ -322,16 +362,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         config = _build_config(args)
         grid, kind = _load_grid(args.map, args)
-        start_rc = _point_to_cell(grid, args.start, args.world, 'start')
-        goal_rc = _point_to_cell(grid, args.goal, args.world, 'goal')
+        start_rc, start_xy = _point_to_cell(grid, args.start, args.world, 'start')
+        goal_rc, goal_xy = _point_to_cell(grid, args.goal, args.world, 'goal')
         planning_grid = inflate(grid, args.robot_radius) if args.robot_radius > 0 else grid
         result = plan(planning_grid, start_rc, goal_rc, config)
     except _UsageError as exc:
-        return _fail(str(exc), EXIT_BAD_INPUT, args, 'bad_argument')
+        return _fail(str(exc), EXIT_BAD_INPUT, args, exc.code)
     except NoPathError as exc:
         return _fail(str(exc), EXIT_NO_PATH, args, exc.code)
     except PlanningError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT, args, exc.code)
+
+    # The same ends as the node's Path: the exact points, no sub-cell hooks.
+    polyline = path_with_exact_ends(planning_grid, result.waypoints_world, start_xy, goal_xy)
+    result = dataclasses.replace(result, waypoints_world=polyline,
+                                 length_m=polyline_length_m(polyline))
 
     if args.png is not None:
         from .plotting import save_plan_png

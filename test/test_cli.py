@@ -280,9 +280,11 @@ def test_world_coordinates_on_map_server_map(small_yaml, capsys):
     assert code == 0, err
     assert out['waypoints_cells'][0] == [0, 0]
     assert out['waypoints_cells'][-1] == [6, 2]
-    assert out['path_world'][0] == pytest.approx([-0.75, -1.75])
-    assert out['path_world'][-1] == pytest.approx([2.25, -0.75])
-    assert out['length_m'] == pytest.approx(out['length_cells'] * 0.5)
+    # The path runs from the exact points (not the cell centres), as the node's does.
+    assert out['path_world'][0] == pytest.approx([-0.9, -1.8])
+    assert out['path_world'][-1] == pytest.approx([2.3, -0.6])
+    world = np.array(out['path_world'])
+    assert out['length_m'] == pytest.approx(np.hypot(*np.diff(world, axis=0).T).sum())
     # Same plan in cell indices.
     code, cells, err = run_json([small_yaml, '--start', 0, 0, '--goal', 6, 2, '--seed', 2],
                                 capsys)

@@ -76,6 +76,7 @@ from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 
+from aaco_planner.core.endpoints import path_with_exact_ends
 from aaco_planner.core.errors import GoalOutsideMapError
 from aaco_planner.core.errors import InvalidMapError
 from aaco_planner.core.errors import PlanningError
@@ -463,11 +464,7 @@ class AacoPlannerNode(Node):
         else:
             result = plan(grid, start_cell, goal_cell, config,
                           should_stop=self._stopping.is_set)
-            points = np.asarray(result.waypoints_world, dtype=np.float64).reshape(-1, 2)
-            if tuple(int(v) for v in result.start_cell) == start_cell:
-                points = np.vstack([start_xy, points])
-            if tuple(int(v) for v in result.goal_cell) == goal_cell:
-                points = np.vstack([points, goal_xy])
+            points = path_with_exact_ends(grid, result.waypoints_world, start_xy, goal_xy)
             code, reason = result.status, result.reason
         resolution = settings.path_resolution_m or grid.resolution_m
         path = path_from_waypoints(points, frame, self.get_clock().now().to_msg(),
