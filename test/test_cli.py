@@ -364,3 +364,27 @@ def test_console_exit_codes_through_a_subprocess(tmp_path, gap_map):
     bad = subprocess.run(env_cmd + [str(split), '--start', '0'],
                          capture_output=True, text=True, cwd=REPO, timeout=60)
     assert bad.returncode == 2 and 'usage' in bad.stderr
+
+
+@requires_planner
+def test_outside_the_map_shows_the_point_as_given_and_the_extent(small_yaml, capsys):
+    # Issue 13, item 5: x = 1e12 m used to read as the clamped "col 10"; the map's extent
+    # (x -1..4 m, y -2..2 m) was never shown.
+    code, out, err = run_json([small_yaml, '--world', '--start', 1e12, 0.0,
+                               '--goal', 2.3, -0.6], capsys)
+    assert code == 2 and out['code'] == 'start_outside_map'
+    assert '(1000000000000.000, 0.000) m' in err
+    assert 'x -1.000..4.000 m, y -2.000..2.000 m' in err
+    assert 'col' not in err
+    code, out, err = run_json([small_yaml, '--start', 0, 0, '--goal', 40, -3], capsys)
+    assert code == 2 and out['code'] == 'goal_outside_map'
+    assert 'x=40 y=-3' in err and 'cells x 0..9, y 0..7' in err
+
+
+@requires_planner
+@pytest.mark.parametrize('name', ['plan.xyz', 'plan.PNG.txt', 'plan', 'plan.svg'])
+def test_png_refuses_other_extensions(gap_map, tmp_path, capsys, name):
+    target = tmp_path / name
+    code, out, err = run([gap_map, '--start', 1, 1, '--goal', 9, 9, '--png', target], capsys)
+    assert code == 2 and '.png' in err
+    assert not target.exists()

@@ -1,4 +1,4 @@
-"""Tests of aaco_planner.core.maps: map_server YAML + PGM and Moving AI loaders."""
+"""Tests of aaco_planner.core.maps: map_server YAML + PGM/PNG and Moving AI loaders."""
 
 from __future__ import annotations
 
@@ -10,14 +10,14 @@ import pytest
 
 from aaco_planner.core.errors import InvalidMapError
 from aaco_planner.core.maps import (bundled_map_path, load_map_server_yaml, load_movingai_map,
-                                    load_movingai_scenarios, MapServerMap, parse_map_yaml,
-                                    read_pgm)
+                                    load_movingai_scenarios, MapServerMap, missing_maps_reason,
+                                    parse_map_yaml, read_pgm, third_party_maps_dir)
 
-SHARED_MAPS = Path(__file__).resolve().parents[2] / 'shared' / 'maps'
-if not SHARED_MAPS.is_dir():
-    SHARED_MAPS = Path('/work/shared/maps')
-ROS_MAPS = SHARED_MAPS / 'ros'
-MOVINGAI_MAPS = SHARED_MAPS / 'movingai'
+# One lookup for tests and benchmarks: $AACO_MAPS_DIR or ../shared/maps beside the checkout.
+ROS_MAPS = third_party_maps_dir() / 'ros'
+MOVINGAI_MAPS = third_party_maps_dir() / 'movingai'
+NO_ROS_MAPS = missing_maps_reason('ros')
+NO_MOVINGAI_MAPS = missing_maps_reason('movingai')
 
 # (yaml relative to ros/, width, height, resolution) from shared/maps/SOURCES.md.
 ROS_MAP_TABLE = [
@@ -427,10 +427,10 @@ def test_bundled_map_unknown_name(name):
 
 
 # ---------------------------------------------------------------------------
-# real maps from shared/maps (skipped when the folder is absent)
+# real third-party maps (skipped, saying where to get them, when absent)
 
 
-@pytest.mark.skipif(not ROS_MAPS.is_dir(), reason='shared/maps/ros not available')
+@pytest.mark.skipif(NO_ROS_MAPS is not None, reason=str(NO_ROS_MAPS))
 @pytest.mark.parametrize('relative, width, height, resolution', ROS_MAP_TABLE)
 def test_real_map_server_maps(relative, width, height, resolution):
     path = ROS_MAPS / relative
@@ -450,7 +450,7 @@ def test_real_map_server_maps(relative, width, height, resolution):
     assert 0.0 < grid.blocked.mean() < 1.0
 
 
-@pytest.mark.skipif(not ROS_MAPS.is_dir(), reason='shared/maps/ros not available')
+@pytest.mark.skipif(NO_ROS_MAPS is not None, reason=str(NO_ROS_MAPS))
 def test_depot_grey_loads_as_free():
     # SOURCES.md: depot's free_thresh 0.25 makes its grey free, so nothing is unknown.
     loaded = load_map_server_yaml(ROS_MAPS / 'nav2_bringup' / 'depot.yaml')
@@ -458,7 +458,7 @@ def test_depot_grey_loads_as_free():
     assert not (loaded.data == -1).any()
 
 
-@pytest.mark.skipif(not MOVINGAI_MAPS.is_dir(), reason='shared/maps/movingai not available')
+@pytest.mark.skipif(NO_MOVINGAI_MAPS is not None, reason=str(NO_MOVINGAI_MAPS))
 @pytest.mark.parametrize('name, width, height', MOVINGAI_TABLE)
 def test_real_movingai_maps_and_scenarios(name, width, height):
     grid = load_movingai_map(MOVINGAI_MAPS / f'{name}.map')

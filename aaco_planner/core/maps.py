@@ -1,15 +1,22 @@
 """
-Map loaders: ROS map_server YAML + PGM and Moving AI ``.map`` / ``.scen``.
+Map loaders: ROS map_server YAML + PGM/PNG and Moving AI ``.map`` / ``.scen``.
 
-numpy and the standard library only (no PyYAML, no image library).
+numpy and the standard library only (no PyYAML, no image library: PNG is
+decoded with ``zlib``).
 
 map_server maps
     :func:`load_map_server_yaml` reads the flat ``key: value`` YAML that
-    ``map_saver`` writes and the PGM image it names, and converts the pixels
-    the way ``nav2_map_server`` (``map_io.cpp``, ``loadMapFromFile``) does, so
-    the result equals the ``OccupancyGrid`` that map_server would publish.
-    Row 0 of the image is the top of the map (largest y); row 0 of the
-    returned data is the bottom, as in ``OccupancyGrid``.
+    ``map_saver`` writes and the PGM or PNG image it names, and converts the
+    pixels the way ``nav2_map_server`` (``map_io.cpp``, ``loadMapFromFile``)
+    does, so the result equals the ``OccupancyGrid`` that map_server would
+    publish.  Row 0 of the image is the top of the map (largest y); row 0 of
+    the returned data is the bottom, as in ``OccupancyGrid``.
+
+Third-party maps
+    :func:`third_party_maps_dir` is the one place that says where the maps
+    that do not ship with the package (Nav2, AWS and Moving AI, used by tests
+    and benchmarks) are: ``$AACO_MAPS_DIR``, else ``../shared/maps`` beside
+    the source checkout.
 
 Moving AI maps
     :func:`load_movingai_map` keeps the benchmark's own indexing: grid row =
@@ -30,6 +37,7 @@ import os
 from pathlib import Path
 import re
 from typing import NamedTuple
+import zlib
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,15 +47,20 @@ from .grid import DEFAULT_MAX_MAP_CELLS, GridMap
 
 __all__ = [
     'MAP_MODES',
+    'MAPS_DIR_ENV',
+    'MAPS_HELP',
     'MapServerMap',
     'Scenario',
     'bundled_map_path',
     'load_map_server_yaml',
     'load_movingai_map',
     'load_movingai_scenarios',
+    'missing_maps_reason',
     'occupancy_from_pixels',
     'parse_map_yaml',
     'read_pgm',
+    'read_png',
+    'third_party_maps_dir',
 ]
 
 #: The ``mode`` values map_server understands; ``trinary`` is its default.
@@ -82,7 +95,7 @@ class MapServerMap:
         Map rotation [rad] as given in the YAML; :meth:`to_grid` refuses a
         non-zero yaw.
     image_path : pathlib.Path
-        The PGM that was read.
+        The PGM or PNG that was read.
     mode : str
         ``'trinary'``, ``'scale'`` or ``'raw'``.
     negate : bool
@@ -301,7 +314,7 @@ def _negate(value: str | list[str], source: str) -> bool:
 def load_map_server_yaml(path: str | os.PathLike, *,
                          max_cells: int = DEFAULT_MAX_MAP_CELLS) -> MapServerMap:
     """
-    Load a map_server map (YAML + PGM) as map_server would publish it.
+    Load a map_server map (YAML + PGM or PNG) as map_server would publish it.
 
     Parameters
     ----------
@@ -309,8 +322,8 @@ def load_map_server_yaml(path: str | os.PathLike, *,
         The YAML file.  Its ``image`` is read relative to the YAML's folder
         unless it is absolute.
     max_cells : int
-        Largest accepted image (width x height); checked from the PGM header
-        before the pixels are read.
+        Largest accepted image (width x height); checked from the image
+        header before the pixels are read.
 
     Returns
     -------
@@ -321,7 +334,7 @@ def load_map_server_yaml(path: str | os.PathLike, *,
     ------
     InvalidMapError
         On a missing or unreadable file, a missing key, a bad number, an
-        unknown mode or a malformed PGM, naming the file and the value.
+        unknown mode or a malformed image, naming the file and the value.
 
     Notes
     -----
@@ -342,11 +355,16 @@ def load_map_server_yaml(path: str | os.PathLike, *,
     scale
         Like trinary outside the thresholds; in between
         ``rint((p - free_thresh) / (occupied_thresh - free_thresh) * 100)``
-        (round half to even, like ``std::rint``).  PGM has no alpha channel,
-        so no pixel is unknown for transparency.
+        (round half to even, like ``std::rint``).  A pixel that is not fully
+        opaque (PNG alpha or ``tRNS``) is unknown.
     raw
         ``round(shade * 255)`` when it is in 0..100, else -1; ``negate`` and
         the thresholds are not used.
+
+    PNG images (see :func:`read_png`): ``shade`` is the mean of the red,
+    green and blue values (grey counts three times), as map_server's
+    GraphicsMagick reads them; in trinary mode an image with alpha adds its
+    alpha (255 opaque) to that mean as a fourth channel, as map_server does.
 
     """
     yaml_path = Path(path)
@@ -391,9 +409,10 @@ def load_map_server_yaml(path: str | os.PathLike, *,
             f'{source}: scale mode needs free_thresh < occupied_thresh, got '
             f'{free_thresh} and {occupied_thresh}')
 
-    pixels, maxval = read_pgm(image_path, max_cells=max_cells)
+    pixels, maxval, opaque = _read_map_image(image_path, mode, max_cells)
     data = occupancy_from_pixels(pixels, maxval, mode=mode, negate=negate,
-                                 occupied_thresh=occupied_thresh, free_thresh=free_thresh)
+                                 occupied_thresh=occupied_thresh, free_thresh=free_thresh,
+                                 opaque=opaque)
     data = np.ascontiguousarray(data[::-1])
     data.setflags(write=False)
     return MapServerMap(data=data, resolution_m=resolution_m, origin_x_m=origin_xyz[0],
@@ -402,20 +421,25 @@ def load_map_server_yaml(path: str | os.PathLike, *,
                         occupied_thresh=occupied_thresh, free_thresh=free_thresh)
 
 
-def occupancy_from_pixels(pixels: NDArray[np.integer], maxval: int, *, mode: str = 'trinary',
+def occupancy_from_pixels(pixels: NDArray[np.number], maxval: int, *, mode: str = 'trinary',
                           negate: bool = False, occupied_thresh: float = 0.65,
-                          free_thresh: float = 0.196) -> NDArray[np.int8]:
+                          free_thresh: float = 0.196,
+                          opaque: NDArray[np.bool_] | None = None) -> NDArray[np.int8]:
     """
     Convert grey pixel values to occupancy values with map_server's rules.
 
     Parameters
     ----------
-    pixels : ndarray of int
-        Grey values ``0..maxval`` (any shape).  Not modified.
+    pixels : ndarray of int or float
+        Grey values ``0..maxval`` (any shape; a PNG's channel means are
+        fractional).  Not modified.
     maxval : int
-        The image's white value (255 for 8-bit PGM).
+        The image's white value (255 for 8-bit PGM and PNG).
     mode, negate, occupied_thresh, free_thresh
         As in the map YAML; see :func:`load_map_server_yaml` for the rules.
+    opaque : ndarray of bool, optional
+        False where a pixel is not fully opaque; such pixels are unknown in
+        ``scale`` mode.  None: every pixel is opaque (PGM).
 
     Returns
     -------
@@ -446,7 +470,38 @@ def occupancy_from_pixels(pixels: NDArray[np.integer], maxval: int, *, mode: str
         middle = ~occupied & ~free
         scaled = np.rint((occ[middle] - free_thresh) / (occupied_thresh - free_thresh) * 100.0)
         out[middle] = scaled.astype(np.int8)
+        if opaque is not None:
+            out[~np.asarray(opaque, dtype=bool)] = -1
     return out
+
+
+_PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+
+
+def _read_map_image(path: Path, mode: str, max_cells: int):
+    """
+    Return ``(pixels, maxval, opaque)`` of a PGM or PNG map image for map_server's rules.
+
+    The format comes from the file's first bytes, as GraphicsMagick decides
+    it, not from the name.  ``opaque`` is None for images without alpha.
+    """
+    head = _read_file(path, 'map image', 'map image')[:8]
+    if head == _PNG_SIGNATURE:
+        rgba, has_alpha = read_png(path, max_cells=max_cells)
+        rgb = rgba[..., :3].astype(np.float64)
+        if mode == 'trinary' and has_alpha:
+            # map_server averages alpha in as a fourth channel in trinary mode only.
+            pixels = (rgb.sum(axis=-1) + rgba[..., 3]) / 4.0
+        else:
+            pixels = rgb.sum(axis=-1) / 3.0
+        opaque = rgba[..., 3] == 255 if has_alpha else None
+        return pixels, 255, opaque
+    if head[:2] in (b'P5', b'P2'):
+        pixels, maxval = read_pgm(path, max_cells=max_cells)
+        return pixels, maxval, None
+    raise InvalidMapError(
+        f'{path}: not a map image this loader reads (first bytes {head[:8]!r}); '
+        'use a greyscale PGM (P5 or P2) or an 8-bit PNG')
 
 
 # ---------------------------------------------------------------------------
@@ -558,6 +613,194 @@ def read_pgm(path: str | os.PathLike, *,
         raise InvalidMapError(
             f'{source}: PGM value {int(pixels.max())} exceeds maxval {maxval}')
     return pixels.astype(np.uint16).reshape(height, width), maxval
+
+
+# ---------------------------------------------------------------------------
+# PNG
+
+#: PNG colour types -> (name, samples per pixel).
+_PNG_COLOUR_TYPES = {0: ('grey', 1), 2: ('RGB', 3), 3: ('palette', 1), 4: ('grey+alpha', 2),
+                     6: ('RGBA', 4)}
+
+
+def _png_chunks(data: bytes, source: str):
+    """Yield ``(type, payload)`` of every chunk, checking lengths and CRCs."""
+    pos = len(_PNG_SIGNATURE)
+    while True:
+        if pos + 8 > len(data):
+            raise InvalidMapError(f'{source}: PNG truncated (no IEND chunk)')
+        length = int.from_bytes(data[pos:pos + 4], 'big')
+        kind = data[pos + 4:pos + 8]
+        end = pos + 8 + length
+        if end + 4 > len(data):
+            raise InvalidMapError(f'{source}: PNG chunk {kind!r} truncated')
+        payload = data[pos + 8:end]
+        if zlib.crc32(kind + payload) != int.from_bytes(data[end:end + 4], 'big'):
+            raise InvalidMapError(f'{source}: PNG chunk {kind!r} has a bad CRC (damaged file)')
+        yield kind, payload
+        if kind == b'IEND':
+            return
+        pos = end + 4
+
+
+def _paeth_row(line: bytearray, prior: bytes, bpp: int) -> None:
+    """Undo the Paeth filter of one row in place (each byte needs its left neighbour)."""
+    for i in range(len(line)):
+        a = line[i - bpp] if i >= bpp else 0
+        b = prior[i]
+        c = prior[i - bpp] if i >= bpp else 0
+        p = a + b - c
+        pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+        predictor = a if pa <= pb and pa <= pc else (b if pb <= pc else c)
+        line[i] = (line[i] + predictor) & 0xFF
+
+
+def _average_row(line: bytearray, prior: bytes, bpp: int) -> None:
+    """Undo the Average filter of one row in place."""
+    for i in range(len(line)):
+        a = line[i - bpp] if i >= bpp else 0
+        line[i] = (line[i] + ((a + prior[i]) >> 1)) & 0xFF
+
+
+def _unfilter(raw: bytes, height: int, stride: int, bpp: int, source: str) -> NDArray[np.uint8]:
+    """Return the ``(height, stride)`` bytes of a non-interlaced image with the filters undone."""
+    if len(raw) < height * (stride + 1):
+        raise InvalidMapError(
+            f'{source}: PNG image data too short: {len(raw)} bytes for {height} rows of '
+            f'{stride} bytes')
+    out = np.zeros((height, stride), dtype=np.uint8)
+    prior = np.zeros(stride, dtype=np.uint8)
+    for y in range(height):
+        start = y * (stride + 1)
+        kind = raw[start]
+        line = np.frombuffer(raw, dtype=np.uint8, count=stride, offset=start + 1)
+        if kind == 0:       # None
+            row = line.copy()
+        elif kind == 1:     # Sub: a running sum per channel, modulo 256
+            row = (np.cumsum(line.reshape(-1, bpp), axis=0, dtype=np.uint64) & 0xFF) \
+                .astype(np.uint8).reshape(-1)
+        elif kind == 2:     # Up
+            row = line + prior
+        elif kind in (3, 4):
+            work = bytearray(line.tobytes())
+            (_average_row if kind == 3 else _paeth_row)(work, prior.tobytes(), bpp)
+            row = np.frombuffer(bytes(work), dtype=np.uint8)
+        else:
+            raise InvalidMapError(f'{source}: PNG row {y} has unknown filter type {kind}')
+        out[y] = row
+        prior = out[y]
+    return out
+
+
+def read_png(path: str | os.PathLike, *,
+             max_cells: int = DEFAULT_MAX_MAP_CELLS) -> tuple[NDArray[np.uint8], bool]:
+    """
+    Read an 8-bit, non-interlaced PNG image as RGBA.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The image file: grey, grey+alpha, RGB, RGBA or palette (colour
+        types 0, 2, 3, 4, 6), bit depth 8, any of the five row filters; a
+        ``tRNS`` chunk gives palette entries (or one grey/RGB colour) alpha.
+    max_cells : int
+        Largest accepted width x height, checked before the data is inflated.
+
+    Returns
+    -------
+    rgba : ndarray of uint8, shape (height, width, 4)
+        Red, green, blue, alpha; grey is copied to all three colours and
+        alpha is 255 where the image has none.  Row 0 is the top.
+    has_alpha : bool
+        Whether the image has an alpha channel or a ``tRNS`` chunk (what
+        map_server calls ``matte``).
+
+    Raises
+    ------
+    InvalidMapError
+        On a missing file, a bad signature, chunk or CRC, an unsupported
+        bit depth or interlacing, short data or a palette index without an
+        entry.
+
+    """
+    source = str(path)
+    data = _read_file(path, 'map image', 'map image')
+    if data[:8] != _PNG_SIGNATURE:
+        raise InvalidMapError(f'{source}: not a PNG (bad signature)')
+    header = palette = transparency = None
+    idat = []
+    for kind, payload in _png_chunks(data, source):
+        if kind == b'IHDR':
+            if len(payload) != 13:
+                raise InvalidMapError(f'{source}: PNG IHDR has {len(payload)} bytes, not 13')
+            header = payload
+        elif kind == b'PLTE':
+            palette = payload
+        elif kind == b'tRNS':
+            transparency = payload
+        elif kind == b'IDAT':
+            idat.append(payload)
+    if header is None:
+        raise InvalidMapError(f'{source}: PNG without IHDR chunk')
+    width = int.from_bytes(header[0:4], 'big')
+    height = int.from_bytes(header[4:8], 'big')
+    depth, colour, compression, filtering, interlace = header[8:13]
+    if width <= 0 or height <= 0:
+        raise InvalidMapError(f'{source}: PNG size must be > 0, got {width} x {height}')
+    if colour not in _PNG_COLOUR_TYPES:
+        raise InvalidMapError(f'{source}: PNG colour type {colour} is not valid')
+    name, samples = _PNG_COLOUR_TYPES[colour]
+    if depth != 8:
+        raise InvalidMapError(
+            f'{source}: PNG bit depth {depth} ({name}) is not supported; save the map as '
+            '8-bit PNG or PGM')
+    if compression != 0 or filtering != 0:
+        raise InvalidMapError(f'{source}: unknown PNG compression or filter method')
+    if interlace != 0:
+        raise InvalidMapError(f'{source}: interlaced PNG is not supported; save it without '
+                              'interlacing')
+    if width * height > max_cells:
+        raise InvalidMapError(
+            f'{source}: image of {width} x {height} = {width * height} cells exceeds '
+            f'max_map_cells = {max_cells}')
+    stride = width * samples
+    try:
+        # Never inflate more than the image can hold: a zip bomb stops here.
+        inflater = zlib.decompressobj()
+        raw = inflater.decompress(b''.join(idat), height * (stride + 1))
+    except zlib.error as exc:
+        raise InvalidMapError(f'{source}: PNG image data is damaged: {exc}') from None
+    rows = _unfilter(raw, height, stride, samples, source).reshape(height, width, samples)
+    rgba = np.empty((height, width, 4), dtype=np.uint8)
+    rgba[..., 3] = 255
+    has_alpha = samples in (2, 4) or transparency is not None
+    if colour == 3:
+        if palette is None or len(palette) % 3 or not palette:
+            raise InvalidMapError(f'{source}: palette PNG without a valid PLTE chunk')
+        table = np.full((256, 4), 255, dtype=np.uint8)
+        entries = len(palette) // 3
+        table[:entries, :3] = np.frombuffer(palette, dtype=np.uint8).reshape(-1, 3)
+        if transparency is not None:
+            alphas = np.frombuffer(transparency, dtype=np.uint8)[:entries]
+            table[:len(alphas), 3] = alphas
+        index = rows[..., 0]
+        if int(index.max()) >= entries:
+            raise InvalidMapError(
+                f'{source}: PNG palette index {int(index.max())} has no entry '
+                f'({entries} entries)')
+        rgba[:] = table[index]
+        return rgba, has_alpha
+    colours = rows[..., :samples - 1] if samples in (2, 4) else rows
+    rgba[..., :3] = colours if colours.shape[-1] == 3 else colours[..., :1]
+    if samples in (2, 4):
+        rgba[..., 3] = rows[..., -1]
+    elif transparency is not None:
+        # One colour (16-bit samples, the low byte counts at depth 8) is transparent.
+        key = np.frombuffer(transparency, dtype='>u2').astype(np.uint8)
+        if len(key) != (1 if colour == 0 else 3):
+            raise InvalidMapError(f'{source}: PNG tRNS chunk of the wrong size')
+        rgba[np.all(rows == key, axis=-1), 3] = 0
+    return rgba, has_alpha
 
 
 # ---------------------------------------------------------------------------
@@ -735,3 +978,64 @@ def bundled_map_path(name: str = 'warehouse') -> Path:
         raise FileNotFoundError(
             f'no bundled map named {name!r}; available: {", ".join(names) or "none"}')
     return Path(str(candidate))
+
+
+# ---------------------------------------------------------------------------
+# Third-party maps (tests and benchmarks)
+
+#: The environment variable that names the folder of the third-party maps.
+MAPS_DIR_ENV = 'AACO_MAPS_DIR'
+
+#: Where to get the third-party maps, for skip messages and the benchmark's notes.
+MAPS_HELP = (
+    f'set {MAPS_DIR_ENV} to a folder with ros/ (map_server maps: Nav2 nav2_bringup/maps '
+    'warehouse, depot, tb3_sandbox from github.com/ros-navigation/navigation2; turtlebot3 '
+    'from github.com/ROBOTIS-GIT/turtlebot3; aws_small_warehouse from '
+    'github.com/aws-robotics/aws-robomaker-small-warehouse-world maps/002) and movingai/ '
+    '(.map and -even-1.scen files from movingai.com/benchmarks), or put that folder at '
+    '../shared/maps beside the checkout')
+
+
+def third_party_maps_dir() -> Path:
+    """
+    Return the folder of the maps that do not ship with the package.
+
+    ``$AACO_MAPS_DIR`` when set, else ``shared/maps`` next to the source
+    checkout (``<checkout>/../shared/maps``).  The folder may not exist; see
+    :func:`missing_maps_reason`.  Layout: ``ros/<set>/<map>.yaml`` and
+    ``movingai/<map>.map`` with its ``.scen`` files.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder (absolute).
+
+    """
+    explicit = os.environ.get(MAPS_DIR_ENV)
+    if explicit:
+        return Path(explicit).expanduser().resolve()
+    checkout = Path(__file__).resolve().parents[2]
+    return (checkout.parent / 'shared' / 'maps').resolve()
+
+
+def missing_maps_reason(*parts: str) -> str | None:
+    """
+    Return why ``third_party_maps_dir() / parts`` cannot be used, or None when it exists.
+
+    Parameters
+    ----------
+    *parts : str
+        A path below the maps folder, e.g. ``'movingai'`` or
+        ``'ros', 'nav2_bringup', 'warehouse.yaml'``.
+
+    Returns
+    -------
+    str or None
+        A message naming the missing path and how to get the maps (a
+        pytest skip reason), or None.
+
+    """
+    target = third_party_maps_dir().joinpath(*parts)
+    if target.exists():
+        return None
+    return f'third-party maps not found: {target} does not exist; {MAPS_HELP}'
