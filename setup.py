@@ -29,7 +29,7 @@ setup(
     maintainer_email='maintainers@aaco-planner.org',
     description='A*-guided ant colony optimisation global planner for ROS 2 Jazzy',
     license='Apache-2.0',
-    python_requires='>=3.10',
+    python_requires='>=3.11',
     entry_points={
         'console_scripts': [
             'planner_node = aaco_planner.ros.planner_node:main',

@@ -2,9 +2,17 @@
 Regenerate every benchmark result in one command.
 
 ``python benchmarks/run_all.py`` (full, under 30 min here) or ``--quick``
-(under 2 min: fewer maps, seeds, scenarios and sizes; written to
-``benchmarks/results/quick/`` so the full results stay).  ``--only`` runs
-some sections: tables, sweep, movingai, ros, peers, scale.
+(under 2 min: fewer maps, seeds, scenarios and sizes).  ``--only`` runs some
+sections: tables, shortcut, sweep, movingai, ros, peers, scale.
+
+Results go to ``benchmark_output/full`` or ``benchmark_output/quick`` (not
+tracked by git), or to ``--out DIR``; ``--write-results`` writes over the
+tracked ``benchmarks/results/`` (``quick/`` with ``--quick``) instead.
+
+The third-party maps (Moving AI, Nav2, AWS, turtlebot3) are looked up in
+``$AACO_MAPS_DIR`` or ``../shared/maps`` beside the checkout; a missing map is
+skipped, said on the console and listed in ``runtime.md`` and the section's
+results.  Nav2's warehouse map falls back to the copy bundled with the package.
 """
 
 from __future__ import annotations
@@ -54,20 +62,43 @@ def _cross_check_los(lines: list[str]) -> None:
         print(f'WARNING: line-of-sight cross-check: {mismatch} mismatches', flush=True)
 
 
+def output_folder(quick: bool, out: Path | None, write_results: bool) -> Path:
+    """
+    Return where this run writes: ``out``, the tracked results if asked, else benchmark_output.
+
+    Only ``write_results`` writes over files git tracks (``benchmarks/results``).
+    """
+    here = Path(__file__).resolve().parent
+    if write_results:
+        return here / 'results' / ('quick' if quick else '')
+    return out or (here.parent / 'benchmark_output' / ('quick' if quick else 'full'))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--quick', action='store_true', help='the < 2 min version')
     parser.add_argument('--only', default=','.join(SECTIONS),
                         help=f'comma-separated sections of {", ".join(SECTIONS)}')
-    parser.add_argument('--out', type=Path, default=None, help='output folder')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='output folder (default benchmark_output/full or /quick)')
+    parser.add_argument('--write-results', action='store_true',
+                        help='write over the tracked benchmarks/results/ (what the README '
+                             'quotes) instead of benchmark_output/')
     args = parser.parse_args(argv)
     sections = [s for s in args.only.split(',') if s]
     unknown = sorted(set(sections) - set(SECTIONS))
     if unknown:
         parser.error(f'unknown sections: {", ".join(unknown)}')
-    here = Path(__file__).resolve().parent
-    out = args.out or (here / 'results' / ('quick' if args.quick else ''))
+    if args.out is not None and args.write_results:
+        parser.error('--out and --write-results name two different folders: give one')
+    out = output_folder(args.quick, args.out, args.write_results)
     out.mkdir(parents=True, exist_ok=True)
+    print(f'writing results to {out}', flush=True)
+    if suite_real.maps_dir().is_dir():
+        print(f'third-party maps: {suite_real.maps_dir()}', flush=True)
+    else:
+        print(f'third-party maps: {suite_real.maps_dir()} does not exist; sections that need '
+              f'them run on what there is ({suite_real.MAPS_HELP})', flush=True)
     command = 'python benchmarks/run_all.py' + (' --quick' if args.quick else '') + \
         ('' if args.only == ','.join(SECTIONS) else f' --only {args.only}')
     header = common.environment_lines(command)
@@ -118,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         movingai = suite_real.run_movingai(quick, seeds)
         if 'movingai' in sections:
             _write(out / 'movingai.md', 'Moving AI scenarios', header,
-                   suite_real.movingai_markdown(movingai, seeds))
+                   suite_real.movingai_markdown(movingai, seeds)
+                   + suite_real.skipped_markdown())
         timings.append(('movingai', time.perf_counter() - t0))
 
     if 'ros' in sections or 'peers' in sections:
@@ -127,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
         if 'ros' in sections:
             ros = suite_real.run_ros(ros_cases, seeds)
             _write(out / 'ros_maps.md', 'ROS maps', header,
-                   suite_real.ros_markdown(ros, ros_cases, seeds))
+                   suite_real.ros_markdown(ros, ros_cases, seeds)
+                   + suite_real.skipped_markdown())
         timings.append(('ros', time.perf_counter() - t0))
 
     if 'peers' in sections:
@@ -167,6 +200,9 @@ def main(argv: list[str] | None = None) -> int:
     total = time.perf_counter() - t_start
     lines = [f'- {name}: {seconds:.1f} s' for name, seconds in timings]
     lines.append(f'- total: {total:.1f} s')
+    if suite_real.SKIPPED:
+        lines += [f'- skipped (map not found): {note}' for note in suite_real.SKIPPED]
+        lines.append(f'- to run them: {suite_real.MAPS_HELP}')
     _write(out / 'runtime.md', 'Runtime of this benchmark run', header, lines)
     print('\n'.join(lines), flush=True)
     return 0

@@ -60,19 +60,25 @@ def _load(name: str):
         pm = bmaps.paper_maps(source, 1)[0]
         return GridMap(pm.blocked, 1.0, 0.0, 0.0), pm.start, pm.goal, 'corner to corner'
     if kind == 'movingai':
-        grid = load_movingai_map(suite_real.MAPS_DIR / 'movingai' / f'{source}.map')
-        scen = load_movingai_scenarios(suite_real.MAPS_DIR / 'movingai' /
-                                       f'{source}-even-1.scen')
+        path = suite_real.map_file(f'movingai/{source}.map', f'movingai/{source}-even-1.scen')
+        if path is None:
+            raise FileNotFoundError(suite_real.SKIPPED[-1])
+        grid = load_movingai_map(path)
+        scen = load_movingai_scenarios(path.with_name(f'{source}-even-1.scen'))
         s = max(scen, key=lambda x: x.optimal_length)
         return (grid, (s.start_y, s.start_x), (s.goal_y, s.goal_x),
                 'longest scenario of even-1')
     if kind == 'ros_extra':
-        path = source
-        grid = inflate(load_map_server_yaml(suite_real.MAPS_DIR / path).to_grid(),
-                       suite_real.ROBOT_RADIUS_M)
-        case = suite_real.ros_cases_for(grid, path)
+        path = suite_real.map_file(source)
+        if path is None:
+            raise FileNotFoundError(suite_real.SKIPPED[-1])
+        grid = inflate(load_map_server_yaml(path).to_grid(), suite_real.ROBOT_RADIUS_M)
+        case = suite_real.ros_cases_for(grid, source)
     else:
-        case = suite_real.ros_cases(True, only=source)[0]
+        cases = suite_real.ros_cases(True, only=source)
+        if not cases:
+            raise FileNotFoundError(suite_real.SKIPPED[-1])
+        case = cases[0]
     tag, start, goal = case['pairs'][0]
     return case['grid'], start, goal, f'pair {tag} of the ROS rule'
 
@@ -123,9 +129,23 @@ def _worker(name: str, repeats: int) -> dict[str, Any]:
     return out
 
 
+def _available(name: str) -> bool:
+    """Tell whether a case's map is there (a missing one is noted in SKIPPED)."""
+    from benchmarks import suite_real
+    kind, source = CASES[name]
+    if kind == 'movingai':
+        return suite_real.map_file(f'movingai/{source}.map',
+                                   f'movingai/{source}-even-1.scen') is not None
+    if kind == 'ros_extra':
+        return suite_real.map_file(source) is not None
+    if kind == 'ros':
+        return suite_real.map_file(suite_real.ROS_MAPS[source]) is not None
+    return True
+
+
 def run_scale(quick: bool, repeats: int) -> list[dict[str, Any]]:
-    """Run every case in its own subprocess; return the parsed reports."""
-    names = QUICK_CASES if quick else list(CASES)
+    """Run every case whose map is there in its own subprocess; return the parsed reports."""
+    names = [name for name in (QUICK_CASES if quick else list(CASES)) if _available(name)]
     out = []
     env = dict(os.environ)
     env['PYTHONPATH'] = str(REPO) + os.pathsep + env.get('PYTHONPATH', '')

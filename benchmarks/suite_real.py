@@ -24,14 +24,20 @@ from benchmarks import peers as bpeers
 from benchmarks.common import fmt_ms, md_table, summary, timed_plan
 from aaco_planner.core import GridMap, PlannerConfig
 from aaco_planner.core.inflation import inflate
-from aaco_planner.core.maps import load_map_server_yaml, load_movingai_map, \
-    load_movingai_scenarios
+from aaco_planner.core.maps import bundled_map_path, load_map_server_yaml, \
+    load_movingai_map, load_movingai_scenarios, MAPS_HELP, third_party_maps_dir
 
-__all__ = ['MAPS_DIR', 'MOVINGAI', 'ROS_MAPS', 'ROBOT_RADIUS_M', 'run_movingai',
-           'movingai_markdown', 'run_ros', 'ros_markdown', 'run_peers', 'peers_markdown',
-           'ros_cases']
+__all__ = ['MAPS_DIR', 'MOVINGAI', 'ROS_MAPS', 'ROBOT_RADIUS_M', 'SKIPPED', 'map_file',
+           'run_movingai', 'movingai_markdown', 'run_ros', 'ros_markdown', 'run_peers',
+           'peers_markdown', 'ros_cases']
 
-MAPS_DIR = Path(__file__).resolve().parents[2] / 'shared' / 'maps'
+#: The third-party maps: $AACO_MAPS_DIR or ../shared/maps beside the checkout (the
+#: same lookup as the tests, aaco_planner.core.maps.third_party_maps_dir).
+MAPS_DIR = third_party_maps_dir()
+#: What this run could not find: one line per missing map, for the results and the console.
+SKIPPED: list[str] = []
+#: Maps that ship with the package, used when the third-party copy is missing.
+_BUNDLED = {'ros/nav2_bringup/warehouse.yaml': 'warehouse'}
 #: Moving AI maps and the number of scenarios taken (evenly spaced over the file's
 #: even-1 list, which is sorted by bucket): (full, quick).
 MOVINGAI = {
@@ -54,8 +60,36 @@ ANY_ANGLE_MAX_CORNERS = 600
 
 
 def maps_dir() -> Path:
-    """Return the shared maps folder (``../shared/maps`` beside the repository)."""
+    """Return the third-party maps folder (see :data:`MAPS_DIR`)."""
     return MAPS_DIR
+
+
+def map_file(relative: str, *companions: str) -> Path | None:
+    """
+    Return the map file ``MAPS_DIR / relative``, or None (noted in :data:`SKIPPED`) if missing.
+
+    ``companions`` are further files the case needs (a ``.scen``); Nav2's
+    warehouse map falls back to the copy bundled with the package.
+    """
+    path = MAPS_DIR / relative
+    missing = [p for p in [path, *(MAPS_DIR / c for c in companions)] if not p.is_file()]
+    if not missing:
+        return path
+    if relative in _BUNDLED and not companions:
+        return bundled_map_path(_BUNDLED[relative])
+    note = f'{relative} not found in {MAPS_DIR}' + (' (with its .scen)' if companions else '')
+    if note not in SKIPPED:
+        SKIPPED.append(note)
+        print(f'skipped {note}', flush=True)
+    return None
+
+
+def skipped_markdown() -> list[str]:
+    """Return the note on the maps this run skipped (empty when none)."""
+    if not SKIPPED:
+        return []
+    return ['', f'**Skipped, maps not found** ({MAPS_HELP}):', ''] + \
+        [f'* {note}' for note in SKIPPED] + ['']
 
 
 def _pick(items: list, count: int) -> list:
@@ -69,8 +103,11 @@ def run_movingai(quick: bool, seeds: int) -> list[dict[str, Any]]:
     """Run A*, A* + smoothing and A*-ACO on evenly spaced scenarios of each map."""
     out = []
     for name, (full, short) in MOVINGAI.items():
-        grid = load_movingai_map(MAPS_DIR / 'movingai' / f'{name}.map')
-        scen = load_movingai_scenarios(MAPS_DIR / 'movingai' / f'{name}-even-1.scen')
+        path = map_file(f'movingai/{name}.map', f'movingai/{name}-even-1.scen')
+        if path is None:
+            continue
+        grid = load_movingai_map(path)
+        scen = load_movingai_scenarios(path.with_name(f'{name}-even-1.scen'))
         chosen = _pick(scen, short if quick else full)
         free = int((~grid.blocked).sum())
         t0 = time.perf_counter()
@@ -100,7 +137,8 @@ def movingai_markdown(data: list[dict[str, Any]], seeds: int) -> list[str]:
     """Return the Moving AI table."""
     lines = [
         '## Moving AI scenarios', '',
-        'Maps and scenario files from `../shared/maps/movingai` (Sturtevant 2012; MAPF set, '
+        'Maps and scenario files from `movingai/` of the third-party maps folder '
+        '(`$AACO_MAPS_DIR`, default `../shared/maps`; Sturtevant 2012; MAPF set, '
         'Stern et al. 2019), resolution 1 cell, no inflation. Scenarios evenly spaced over '
         f'each `*-even-1.scen` (sorted by bucket, so short to long). A*-ACO: {seeds} seeds '
         'per scenario. Ratios are means over scenarios (and seeds); "opt" is the file\'s '
@@ -179,7 +217,10 @@ def ros_cases(quick: bool, only: str | None = None) -> list[dict[str, Any]]:
     for name, rel in ROS_MAPS.items():
         if only is not None and name != only:
             continue
-        grid0 = load_map_server_yaml(MAPS_DIR / rel).to_grid()
+        path = map_file(rel)
+        if path is None:
+            continue
+        grid0 = load_map_server_yaml(path).to_grid()
         t0 = time.perf_counter()
         grid = inflate(grid0, ROBOT_RADIUS_M)
         inflate_s = time.perf_counter() - t0

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import heapq
 import math
-from pathlib import Path
 import time
 
 import numpy as np
@@ -12,9 +11,11 @@ import pytest
 
 from aaco_planner.core.astar import astar, NEIGHBOUR_OFFSETS, path_length, STEP_COSTS
 from aaco_planner.core.errors import NoPathError, PlanningError
+from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
 
-MOVINGAI = Path(__file__).resolve().parents[2] / 'shared' / 'maps' / 'movingai'
+MOVINGAI = third_party_maps_dir() / 'movingai'
 SCEN_FILES = sorted(MOVINGAI.glob('*.scen')) if MOVINGAI.is_dir() else []
+NO_MOVINGAI = missing_maps_reason('movingai')
 SQRT2 = math.sqrt(2.0)
 
 
@@ -199,7 +200,7 @@ def test_deterministic():
     assert np.array_equal(first[0], second[0]) and first[1] == second[1]
 
 
-@pytest.mark.skipif(not SCEN_FILES, reason='shared Moving AI maps not present')
+@pytest.mark.skipif(not SCEN_FILES, reason=str(NO_MOVINGAI or f'no .scen in {MOVINGAI}'))
 @pytest.mark.parametrize('scen', SCEN_FILES, ids=lambda p: p.name)
 def test_movingai_scenarios(scen):
     from aaco_planner.core.maps import load_movingai_map, load_movingai_scenarios

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,9 +10,10 @@ import pytest
 from aaco_planner.core.errors import InvalidConfigError
 from aaco_planner.core.grid import GridMap
 from aaco_planner.core.inflation import inflate, inflate_mask
+from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
 
-AWS_MAP = (Path(__file__).resolve().parents[2] / 'shared' / 'maps' / 'ros'
-           / 'aws_small_warehouse' / 'map.yaml')
+AWS_MAP = third_party_maps_dir() / 'ros' / 'aws_small_warehouse' / 'map.yaml'
+NO_AWS_MAP = missing_maps_reason('ros', 'aws_small_warehouse', 'map.yaml')
 
 
 def brute_force_disk(blocked: np.ndarray, radius_cells: float) -> np.ndarray:
@@ -133,7 +133,7 @@ def test_read_only_input():
     assert got.flags.writeable and got.sum() == 13
 
 
-@pytest.mark.skipif(not AWS_MAP.is_file(), reason='shared maps not present')
+@pytest.mark.skipif(NO_AWS_MAP is not None, reason=str(NO_AWS_MAP))
 def test_aws_warehouse_inflates():
     from aaco_planner.core.maps import load_map_server_yaml
     grid = load_map_server_yaml(AWS_MAP).to_grid()

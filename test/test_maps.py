@@ -477,3 +477,37 @@ def test_real_movingai_maps_and_scenarios(name, width, height):
             assert grid.is_free(s.goal_y, s.goal_x)
             assert s.optimal_length >= math.dist((s.start_x, s.start_y),
                                                  (s.goal_x, s.goal_y)) - 1e-6
+
+
+# ---------------------------------------------------------------------------
+# the one lookup of the third-party maps (issue 13, item 2)
+
+
+def test_third_party_maps_dir_from_the_environment_or_beside_the_checkout(monkeypatch, tmp_path):
+    monkeypatch.setenv('AACO_MAPS_DIR', str(tmp_path))
+    assert third_party_maps_dir() == tmp_path.resolve()
+    assert missing_maps_reason() is None
+    reason = missing_maps_reason('movingai')
+    assert str(tmp_path / 'movingai') in reason and 'AACO_MAPS_DIR' in reason
+    assert 'movingai.com' in reason  # says where to get them
+    monkeypatch.delenv('AACO_MAPS_DIR')
+    checkout = Path(__file__).resolve().parents[1]
+    assert third_party_maps_dir() == (checkout.parent / 'shared' / 'maps').resolve()
+
+
+def test_no_other_file_derives_the_maps_folder_or_names_a_machine_path():
+    # test/test_maps.py once fell back to an absolute machine path, which silently turned
+    # skips into passes on one machine; four files re-derived ../shared/maps.
+    checkout = Path(__file__).resolve().parents[1]
+    offenders = []
+    for folder in ('test', 'benchmarks', 'aaco_planner'):
+        for path in (checkout / folder).rglob('*.py'):
+            text = path.read_text(encoding='utf-8')
+            if path.name == 'maps.py' and path.parent.name == 'core':
+                continue
+            for needle in ("'shared' / 'maps'", '/work/shared', "'shared', 'maps'"):
+                if needle in text and path.name != 'test_maps.py':
+                    offenders.append(f'{path.relative_to(checkout)}: {needle}')
+    assert offenders == []
+    own = Path(__file__).read_text(encoding='utf-8').split('# the one lookup')[0]
+    assert '/work/' not in own and "'shared' / 'maps'" not in own
