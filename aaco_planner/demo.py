@@ -5,7 +5,9 @@ What it does, saying so as it goes:
 
 1. starts ``map_publisher`` with the bundled Nav2 warehouse map and
    ``planner_node`` with ``config/warehouse.yaml`` as subprocesses, on a
-   ROS_DOMAIN_ID of its own with discovery limited to this machine;
+   ROS_DOMAIN_ID of its own (locked like the tests' domains, see
+   :mod:`aaco_planner.ros.domains`, so a test run never shares it) with
+   discovery limited to this machine;
 2. waits for the planner's ``inflated_map`` (the map arrived and was inflated);
 3. calls ``make_plan`` from one corner of the warehouse to the other;
 4. prints status, length, planning time, iterations and dead ants (from the
@@ -56,6 +58,12 @@ def _params_file() -> FilePath:
             return candidate
     raise FileNotFoundError('config/warehouse.yaml not found in ' +
                             ', '.join(str(c) for c in candidates))
+
+
+def _pick_domain() -> int | None:
+    """Return a ROS_DOMAIN_ID locked for this process (tests take theirs the same way)."""
+    from aaco_planner.ros.domains import lock_domain_id
+    return lock_domain_id()
 
 
 def _stop(name: str, process: subprocess.Popen) -> int:
@@ -114,7 +122,10 @@ def main(argv: list[str] | None = None) -> int:
     options = parser.parse_args(argv)
     started = time.monotonic()
 
-    domain_id = 100 + os.getpid() % 100
+    domain_id = _pick_domain()
+    if domain_id is None:
+        _say('no free ROS_DOMAIN_ID: every one is locked by a test run or another demo')
+        return 1
     os.environ['ROS_DOMAIN_ID'] = str(domain_id)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     output = FilePath(options.output)
@@ -141,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1
     _say(f'start ({DEMO_START_XY_M[0]}, {DEMO_START_XY_M[1]}) m, goal ({DEMO_GOAL_XY_M[0]}, '
          f'{DEMO_GOAL_XY_M[1]}) m: both free after {_ROBOT_RADIUS_M} m inflation')
-    _say(f'ROS_DOMAIN_ID={domain_id}, discovery limited to this machine')
+    _say(f'ROS_DOMAIN_ID={domain_id} (locked for this run), discovery limited to this machine')
 
     env = dict(os.environ)
     package_root = str(FilePath(__file__).resolve().parent.parent)
