@@ -6,8 +6,15 @@
 # MAP.yaml defaults to the bundled Nav2 warehouse map, PARAMS.yaml to
 # config/warehouse.yaml. Then, from another terminal:
 #   send_goal 12.0 22.0 --start -13.0 -22.0
-# or use RViz's "2D Pose Estimate" and "2D Goal Pose". Ctrl-C stops both.
-set -euo pipefail
+# or use RViz's "2D Pose Estimate" and "2D Goal Pose".
+#
+# Stopping: Ctrl-C, SIGINT or SIGTERM to this script stops both nodes (exit 0);
+# when one node ends on its own (e.g. a map it cannot load) the other is
+# stopped too and the script exits with that node's code. Each node runs in a
+# process group of its own and the whole group is signalled: `ros2 run` does
+# not pass signals on to the node it starts, so signalling its pid alone is
+# not enough. A node still running 10 s after SIGTERM gets SIGKILL.
+set -uo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/_common.sh"
 
 map=${1:-}
@@ -16,14 +23,35 @@ if [ ! -f "$params" ]; then
     echo "warehouse_stack.sh: parameter file not found: $params" >&2
     exit 2
 fi
+if [ -n "$map" ] && [ ! -f "$map" ]; then
+    echo "warehouse_stack.sh: map file not found: $map" >&2
+    exit 2
+fi
 
+# Job control: every background job gets its own process group (pgid = its pid).
+set -m
 pids=()
+
 stop() {
+    local code=$1
     trap - INT TERM EXIT
-    for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
-    for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+    local pid
+    for pid in "${pids[@]}"; do kill -TERM -- "-$pid" 2>/dev/null || true; done
+    local deadline=$((SECONDS + 10))
+    for pid in "${pids[@]}"; do
+        while kill -0 -- "-$pid" 2>/dev/null && [ "$SECONDS" -lt "$deadline" ]; do
+            sleep 0.1
+        done
+        if kill -0 -- "-$pid" 2>/dev/null; then
+            echo "warehouse_stack.sh: process group $pid ignored SIGTERM; killing it" >&2
+            kill -KILL -- "-$pid" 2>/dev/null || true
+        fi
+    done
+    wait 2>/dev/null
+    exit "$code"
 }
-trap stop INT TERM EXIT
+trap 'stop 0' INT TERM
+trap 'stop $?' EXIT
 
 echo "starting map_publisher ${map:-(bundled warehouse map)}" >&2
 aaco_run map_publisher ${map:+"$map"} &
@@ -31,5 +59,9 @@ pids+=($!)
 echo "starting planner_node with $params" >&2
 aaco_run planner_node --ros-args --params-file "$params" &
 pids+=($!)
-# Return as soon as either one ends (or on Ctrl-C); stop() ends the other.
+echo "warehouse_stack.sh: running (process groups ${pids[*]}); Ctrl-C stops both" >&2
+# Return as soon as either one ends (or on a signal, whose trap runs stop).
 wait -n
+code=$?
+echo "warehouse_stack.sh: a node ended with code $code; stopping the other" >&2
+stop $((code == 0 ? 1 : code))
