@@ -68,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='aaco_plan',
         description='Plan a path with the A*-guided ant colony planner on a map file '
-                    '(map_server .yaml + .pgm, or Moving AI .map).',
+                    '(map_server .yaml + .pgm/.png, or Moving AI .map).',
         epilog='Exit status: 0 path found, 2 bad input, 3 no path. '
                'Configuration fields for --set: ' + ', '.join(_FIELDS) + '.')
     parser.add_argument('map', metavar='MAP', help='map_server .yaml or Moving AI .map file')

@@ -388,3 +388,19 @@ def test_png_refuses_other_extensions(gap_map, tmp_path, capsys, name):
     code, out, err = run([gap_map, '--start', 1, 1, '--goal', 9, 9, '--png', target], capsys)
     assert code == 2 and '.png' in err
     assert not target.exists()
+
+
+@requires_planner
+def test_map_yaml_with_a_png_image(tmp_path, capsys):
+    # map_server reads PNG; "not a greyscale PGM" was the old answer (issue 13, item 5).
+    image_module = pytest.importorskip('PIL.Image')
+    pixels = np.full((8, 10), 254, dtype=np.uint8)
+    pixels[:, 5] = 0
+    pixels[0, 5] = 254  # a gap at the top of the wall
+    image_module.fromarray(pixels, 'L').save(tmp_path / 'm.png')
+    (tmp_path / 'm.yaml').write_text('image: m.png\nresolution: 0.5\norigin: [0.0, 0.0, 0.0]\n'
+                                     'negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n')
+    code, out, err = run_json([tmp_path / 'm.yaml', '--start', 1, 1, '--goal', 8, 1], capsys)
+    assert code == 0, err
+    assert 'PGM' not in err
+    assert max(y for _, y in out['waypoints_cells']) == 7  # through the gap (image row 0 = top)

@@ -1,5 +1,5 @@
 """
-Publish a map_server map (YAML + PGM) on ``map``, so the planner runs without Nav2.
+Publish a map_server map (YAML + PGM or PNG) on ``map``, so the planner runs without Nav2.
 
 Usage::
 
@@ -85,7 +85,7 @@ class MapPublisher(Node):
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='map_publisher',
-        description='Publish a map_server YAML/PGM map on a transient-local topic.')
+        description='Publish a map_server YAML map (PGM or PNG image) on a transient-local topic.')
     parser.add_argument('map', nargs='?', default=None,
                         help='map_server YAML file (default: the bundled Nav2 warehouse map)')
     parser.add_argument('--frame', default='map', help='frame_id of the map (default: map)')
