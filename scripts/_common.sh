@@ -30,3 +30,22 @@ aaco_run() {
         PYTHONPATH="$AACO_SCRIPT_DIR/..${PYTHONPATH:+:$PYTHONPATH}" exec "${PYTHON:-python3}" -m "$module" "$@"
     fi
 }
+
+# Stop background jobs started under `set -m` (each is a process group, pgid =
+# its pid): SIGTERM to every whole group, since `ros2 run` does not pass signals
+# on to the node it starts; SIGKILL to a group still alive after 10 s.
+aaco_stop_groups() {
+    local pid
+    for pid in "$@"; do kill -TERM -- "-$pid" 2>/dev/null || true; done
+    local deadline=$((SECONDS + 10))
+    for pid in "$@"; do
+        while kill -0 -- "-$pid" 2>/dev/null && [ "$SECONDS" -lt "$deadline" ]; do
+            sleep 0.1
+        done
+        if kill -0 -- "-$pid" 2>/dev/null; then
+            echo "$(basename "$0"): process group $pid ignored SIGTERM; killing it" >&2
+            kill -KILL -- "-$pid" 2>/dev/null || true
+        fi
+    done
+    wait 2>/dev/null
+}

@@ -33,22 +33,9 @@ set -m
 pids=()
 
 stop() {
-    local code=$1
     trap - INT TERM EXIT
-    local pid
-    for pid in "${pids[@]}"; do kill -TERM -- "-$pid" 2>/dev/null || true; done
-    local deadline=$((SECONDS + 10))
-    for pid in "${pids[@]}"; do
-        while kill -0 -- "-$pid" 2>/dev/null && [ "$SECONDS" -lt "$deadline" ]; do
-            sleep 0.1
-        done
-        if kill -0 -- "-$pid" 2>/dev/null; then
-            echo "warehouse_stack.sh: process group $pid ignored SIGTERM; killing it" >&2
-            kill -KILL -- "-$pid" 2>/dev/null || true
-        fi
-    done
-    wait 2>/dev/null
-    exit "$code"
+    aaco_stop_groups "${pids[@]}"
+    exit "$1"
 }
 trap 'stop 0' INT TERM
 trap 'stop $?' EXIT

@@ -1,5 +1,5 @@
 """
-``scripts/warehouse_stack.sh`` stops everything it started (issue 13, item 4).
+``scripts/warehouse_stack.sh`` and ``run_planner.sh`` stop all they started (issue 13, item 4).
 
 The script used to leave both nodes running when it got SIGINT or SIGTERM in
 a sourced workspace (``ros2 run`` does not pass signals on to the node it
@@ -102,9 +102,11 @@ def _env(tmp_path: Path, mode: str) -> dict[str, str]:
 class _Stack:
     """The script in a subprocess, with every process it ever started recorded."""
 
-    def __init__(self, tmp_path: Path, mode: str, *args: str) -> None:
+    def __init__(self, tmp_path: Path, mode: str, *args: str, script: Path = SCRIPT,
+                 nodes: tuple[str, ...] = NODE_NAMES) -> None:
+        self.nodes = nodes
         self.log = open(tmp_path / 'stack.log', 'w+')
-        self.proc = subprocess.Popen(['bash', str(SCRIPT), *args], cwd=REPO,
+        self.proc = subprocess.Popen(['bash', str(script), *args], cwd=REPO,
                                      env=_env(tmp_path, mode), stdout=self.log,
                                      stderr=subprocess.STDOUT)
         self.seen: dict[int, str] = {}
@@ -120,9 +122,9 @@ class _Stack:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline and self.proc.poll() is None:
             self.poll()
-            running = {name for name in NODE_NAMES for pid, cmd in self.seen.items()
+            running = {name for name in self.nodes for pid, cmd in self.seen.items()
                        if name in cmd and _alive(pid) and 'python' in _cmdline(pid)}
-            if running == set(NODE_NAMES):
+            if running == set(self.nodes):
                 time.sleep(2.0)  # let both reach their spin loops
                 self.poll()
                 return
@@ -198,5 +200,18 @@ def test_a_missing_map_file_starts_nothing(tmp_path):
         assert stack.wait_exit(20.0) == 2
         assert 'map file not found' in stack.text()
         assert stack.nodes_seen() == set()
+    finally:
+        stack.cleanup()
+
+
+@pytest.mark.parametrize('mode', ['venv', 'ros2 run'])
+def test_run_planner_stops_its_node_on_sigterm(tmp_path, mode):
+    stack = _Stack(tmp_path, mode, script=REPO / 'scripts' / 'run_planner.sh',
+                   nodes=('planner_node',))
+    try:
+        stack.wait_for_nodes(60.0)
+        os.kill(stack.proc.pid, signal.SIGTERM)
+        assert stack.wait_exit(30.0) == 0, stack.text()
+        assert stack.survivors() == {}, stack.text()
     finally:
         stack.cleanup()
