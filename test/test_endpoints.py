@@ -160,3 +160,16 @@ def test_cli_path_has_exact_ends_and_its_length(tmp_path, capsys):
     first = np.hypot(*(points[1] - points[0]))
     assert first > 0.1  # longer than a cell: not a hook to the start cell's centre
     assert math.isfinite(out['length_cells'])
+
+
+def test_polyline_is_free():
+    from aaco_planner.core.endpoints import polyline_is_free
+    blocked = np.zeros((4, 4), dtype=bool)
+    blocked[1, 2] = True
+    grid = GridMap(blocked, 0.5, 0.0, 0.0)
+    assert polyline_is_free(grid, [(0.25, 0.25), (1.75, 0.25), (1.75, 1.75)])
+    # Clipping the corner of blocked cell (1, 2) (x 1.0..1.5, y 0.5..1.0) is not free.
+    assert not polyline_is_free(grid, [(0.25, 0.25), (1.6, 1.2)])
+    assert not polyline_is_free(grid, [(0.25, 0.25), (2.5, 0.25)])  # leaves the map
+    assert not polyline_is_free(grid, [])
+    assert polyline_is_free(grid, [(0.3, 0.3)]) and not polyline_is_free(grid, [(1.2, 0.7)])

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .grid import GridMap
 
-__all__ = ['path_with_exact_ends', 'polyline_length_m', 'segment_cells',
+__all__ = ['path_with_exact_ends', 'polyline_is_free', 'polyline_length_m', 'segment_cells',
            'segment_is_free_world']
 
 #: Widening of every cell test [cells]: a segment that passes within this of
@@ -128,6 +128,34 @@ def segment_is_free_world(grid: GridMap, a_xy: ArrayLike, b_xy: ArrayLike) -> bo
     if not inside.all():
         return False
     return not bool(grid.blocked[rows, cols].any())
+
+
+def polyline_is_free(grid: GridMap, points_xy: ArrayLike) -> bool:
+    """
+    Return True when every segment of a world polyline touches only free cells.
+
+    Parameters
+    ----------
+    grid : GridMap
+        The inflated grid.
+    points_xy : array_like of float, shape (N, 2)
+        World points [m], e.g. the poses of a ``nav_msgs/Path``; a single
+        point must lie in free cells only (all the cells its position
+        touches).
+
+    Returns
+    -------
+    bool
+        False for no points, or when any segment (see
+        :func:`segment_is_free_world`) touches a blocked or outside cell.
+
+    """
+    points = np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
+    if len(points) == 0:
+        return False
+    if len(points) == 1:
+        return segment_is_free_world(grid, points[0], points[0])
+    return all(segment_is_free_world(grid, a, b) for a, b in zip(points[:-1], points[1:]))
 
 
 def polyline_length_m(points_xy: ArrayLike) -> float:
