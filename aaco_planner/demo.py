@@ -158,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     package_root = str(FilePath(__file__).resolve().parent.parent)
     env['PYTHONPATH'] = package_root + (os.pathsep + env['PYTHONPATH']
                                         if env.get('PYTHONPATH') else '')
+    # A node that crashes (e.g. SIGSEGV on shutdown) then leaves its threads' stacks in its log.
+    env['PYTHONFAULTHANDLER'] = '1'
     logs = {name: open(output / f'{name}.log', 'w') for name in ('map_publisher',
                                                                  'planner_node')}
     processes: dict[str, subprocess.Popen] = {}
@@ -184,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     clean = all(code == 0 for code in codes.values())
     verdict = 'success' if success and clean else f'FAILED (see the logs in {output})'
     _say(f'done in {time.monotonic() - started:.1f} s: {verdict}')
-    if not success:
+    if not (success and clean):
         for name in processes:
             text = (output / f'{name}.log').read_text(errors='replace').strip()
             if text:
