@@ -280,9 +280,11 @@ def test_world_coordinates_on_map_server_map(small_yaml, capsys):
     assert code == 0, err
     assert out['waypoints_cells'][0] == [0, 0]
     assert out['waypoints_cells'][-1] == [6, 2]
-    assert out['path_world'][0] == pytest.approx([-0.75, -1.75])
-    assert out['path_world'][-1] == pytest.approx([2.25, -0.75])
-    assert out['length_m'] == pytest.approx(out['length_cells'] * 0.5)
+    # The path runs from the exact points (not the cell centres), as the node's does.
+    assert out['path_world'][0] == pytest.approx([-0.9, -1.8])
+    assert out['path_world'][-1] == pytest.approx([2.3, -0.6])
+    world = np.array(out['path_world'])
+    assert out['length_m'] == pytest.approx(np.hypot(*np.diff(world, axis=0).T).sum())
     # Same plan in cell indices.
     code, cells, err = run_json([small_yaml, '--start', 0, 0, '--goal', 6, 2, '--seed', 2],
                                 capsys)
@@ -362,3 +364,43 @@ def test_console_exit_codes_through_a_subprocess(tmp_path, gap_map):
     bad = subprocess.run(env_cmd + [str(split), '--start', '0'],
                          capture_output=True, text=True, cwd=REPO, timeout=60)
     assert bad.returncode == 2 and 'usage' in bad.stderr
+
+
+@requires_planner
+def test_outside_the_map_shows_the_point_as_given_and_the_extent(small_yaml, capsys):
+    # Issue 13, item 5: x = 1e12 m used to read as the clamped "col 10"; the map's extent
+    # (x -1..4 m, y -2..2 m) was never shown.
+    code, out, err = run_json([small_yaml, '--world', '--start', 1e12, 0.0,
+                               '--goal', 2.3, -0.6], capsys)
+    assert code == 2 and out['code'] == 'start_outside_map'
+    assert '(1000000000000.000, 0.000) m' in err
+    assert 'x -1.000..4.000 m, y -2.000..2.000 m' in err
+    assert 'col' not in err
+    code, out, err = run_json([small_yaml, '--start', 0, 0, '--goal', 40, -3], capsys)
+    assert code == 2 and out['code'] == 'goal_outside_map'
+    assert 'x=40 y=-3' in err and 'cells x 0..9, y 0..7' in err
+
+
+@requires_planner
+@pytest.mark.parametrize('name', ['plan.xyz', 'plan.PNG.txt', 'plan', 'plan.svg'])
+def test_png_refuses_other_extensions(gap_map, tmp_path, capsys, name):
+    target = tmp_path / name
+    code, out, err = run([gap_map, '--start', 1, 1, '--goal', 9, 9, '--png', target], capsys)
+    assert code == 2 and '.png' in err
+    assert not target.exists()
+
+
+@requires_planner
+def test_map_yaml_with_a_png_image(tmp_path, capsys):
+    # map_server reads PNG; "not a greyscale PGM" was the old answer (issue 13, item 5).
+    image_module = pytest.importorskip('PIL.Image')
+    pixels = np.full((8, 10), 254, dtype=np.uint8)
+    pixels[:, 5] = 0
+    pixels[0, 5] = 254  # a gap at the top of the wall
+    image_module.fromarray(pixels, 'L').save(tmp_path / 'm.png')
+    (tmp_path / 'm.yaml').write_text('image: m.png\nresolution: 0.5\norigin: [0.0, 0.0, 0.0]\n'
+                                     'negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n')
+    code, out, err = run_json([tmp_path / 'm.yaml', '--start', 1, 1, '--goal', 8, 1], capsys)
+    assert code == 0, err
+    assert 'PGM' not in err
+    assert max(y for _, y in out['waypoints_cells']) == 7  # through the gap (image row 0 = top)
