@@ -25,11 +25,12 @@ import json
 import math
 from pathlib import Path
 import sys
+import time
 from typing import Any, Sequence
 
 import numpy as np
 
-from .core.config import CONFIG_FIELDS, PlannerConfig
+from .core.config import CONFIG_FIELDS, PlannerConfig, PRESETS
 from .core.endpoints import path_with_exact_ends, polyline_length_m
 from .core.errors import InvalidConfigError, InvalidMapError, NoPathError, PlanningError
 from .core.grid import GridMap
@@ -42,11 +43,12 @@ EXIT_OK = 0
 EXIT_BAD_INPUT = 2
 EXIT_NO_PATH = 3
 
-#: ``--algorithm`` -> (preset, overrides).  ``aco`` is the paper's traditional ACO.
+#: ``--algorithm`` -> (preset, overrides).  ``aco`` is the paper's traditional ACO;
+#: the others start from ``--preset`` (the measured defaults unless named).
 _ALGORITHM_PRESETS = {
-    'aaco': ('aaco', {}),
+    'aaco': (None, {}),
     'aco': ('traditional', {}),
-    'astar': ('aaco', {'algorithm': 'astar'}),
+    'astar': (None, {'algorithm': 'astar'}),
 }
 _FIELDS = {spec.name: spec for spec in CONFIG_FIELDS}
 _MAP_SERVER_SUFFIXES = ('.yaml', '.yml')
@@ -84,6 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--algorithm', choices=sorted(_ALGORITHM_PRESETS), default='aaco',
                         help="aaco (A*-guided ACO, default), aco (the 'traditional' preset) "
                              'or astar (A* + smoothing only)')
+    parser.add_argument('--preset', choices=sorted(PRESETS), default='default',
+                        help="start from this configuration: default (the measured best), "
+                             "paper (the paper's A*-ACO rules), traditional (its baseline)")
     parser.add_argument('--seed', type=int, default=None, metavar='N',
                         help='random seed (reproducible plans)')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
@@ -166,6 +171,7 @@ def parse_set_options(items: Sequence[str]) -> dict[str, Any]:
 def _build_config(args: argparse.Namespace) -> PlannerConfig:
     """Return the validated configuration for the command line."""
     preset, base = _ALGORITHM_PRESETS[args.algorithm]
+    preset = preset or args.preset
     overrides = dict(base)
     if args.seed is not None:
         overrides['seed'] = args.seed
@@ -246,9 +252,12 @@ def _finite_or_none(value: float | None) -> float | None:
 
 
 def _result_json(result, grid: GridMap, args: argparse.Namespace, kind: str,
-                 config: PlannerConfig) -> dict[str, Any]:
+                 config: PlannerConfig, startup_s: float = 0.0) -> dict[str, Any]:
     """
     Return the ``--json`` object of a successful plan.
+
+    ``time_s`` is the plan alone; ``startup_s`` the one-off loading (or first
+    compiling) of the compiled kernels before it.
 
     ``path_world`` and ``length_m`` are the final polyline from the exact
     start to the exact goal (what the node publishes); ``length_cells`` is
@@ -266,7 +275,12 @@ def _result_json(result, grid: GridMap, args: argparse.Namespace, kind: str,
         'iterations': int(result.iterations),
         'iterations_run': int(result.iterations_run),
         'dead_ants': int(result.dead_ants),
+        'ants_total': int(result.ants_total),
+        'ants_arrived': int(result.ants_arrived),
+        'reused': bool(result.reused),
         'time_s': float(result.time_total_s),
+        'startup_s': float(startup_s),
+        'time_field_s': float(result.time_field_s),
         'time_astar_s': float(result.time_astar_s),
         'time_colony_s': float(result.time_colony_s),
         'time_smoothing_s': float(result.time_smoothing_s),
@@ -303,9 +317,11 @@ def _summary(result, grid: GridMap) -> str:
         f'  from cell x={result.start_cell[1]} y={result.start_cell[0]} to '
         f'x={result.goal_cell[1]} y={result.goal_cell[0]} on a {grid.width} x {grid.height} '
         f'map at {grid.resolution_m:g} m/cell',
-        f'  best found at iteration {result.iterations} of {result.iterations_run} run, '
-        f'{result.dead_ants} dead ants',
-        f'  time {result.time_total_s * 1000.0:.1f} ms (A* {result.time_astar_s * 1000.0:.1f}, '
+        f'  {result.iterations_run} colony iterations run, best found in iteration '
+        f'{result.iterations}; {result.ants_arrived} of {result.ants_total} ants reached '
+        f'the goal',
+        f'  time {result.time_total_s * 1000.0:.1f} ms (field {result.time_field_s * 1000.0:.1f}, '
+        f'guide {result.time_astar_s * 1000.0:.1f}, '
         f'colony {result.time_colony_s * 1000.0:.1f}, '
         f'smoothing {result.time_smoothing_s * 1000.0:.1f})',
         f'  {result.reason}',
@@ -356,8 +372,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(f'--robot-radius must be finite and >= 0, got {args.robot_radius}',
                      EXIT_BAD_INPUT, args, 'bad_argument')
 
+    started = time.perf_counter()
+    from .core import jit
     from .core.inflation import inflate
     from .core.planner import plan
+    jit.warm_up()  # compile or load the kernels here, so time_s is the plan alone
+    startup_s = time.perf_counter() - started
 
     try:
         config = _build_config(args)
@@ -386,7 +406,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _fail(f'cannot write {args.png}: {exc}', EXIT_BAD_INPUT, args, 'png_failed')
 
     if args.json:
-        print(json.dumps(_result_json(result, grid, args, kind, config)))
+        print(json.dumps(_result_json(result, grid, args, kind, config, startup_s)))
     else:
         print(_summary(result, grid))
         if args.png is not None:
