@@ -15,8 +15,8 @@ admissible and consistent because every step costs at least its length, so
 the returned path is optimal.
 
 The search is one numba kernel (:func:`_astar_kernel`) over a flat padded grid
-with a binary heap of flat arrays; it releases the GIL and reads a stop flag
-(:class:`.stop.StopSignal`) every 1024 expansions.
+with a binary heap of flat arrays; it releases the GIL and reads a stop flag (:class:`.stop.StopSignal`)
+every 1024 expansions.
 """
 
 from __future__ import annotations
@@ -29,19 +29,19 @@ from numpy.typing import NDArray
 
 from .errors import NoPathError, PlanningCancelledError, PlanningTimeoutError
 from .jit import kernel, register_warm_up
-from .moves import CONNECTIVITIES, move_table, NEIGHBOUR_OFFSETS, path_length, SQRT2, SQRT5
-from .moves import STEP_COSTS
+from .moves import CONNECTIVITIES, KNIGHT_OFFSETS, move_table, NEIGHBOUR_OFFSETS, path_length
+from .moves import SQRT2, SQRT5, STEP_COSTS
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
 __all__ = ['astar', 'path_length', 'CONNECTIVITIES', 'NEIGHBOUR_OFFSETS', 'STEP_COSTS']
 
 #: Kernel status codes (1 and 2 are the stop flag's values).
-_FOUND, _NO_PATH = 0, 3
+_FOUND, _NO_PATH, _GROW = 0, 3, 4
 #: Expansions between two reads of the stop flag (a power of two, minus one).
 _POLL_MASK = 1023
 
 
-@kernel
+@kernel(inline='always')
 def _sift_up(heap_f, heap_h, heap_node, i):
     """Move heap entry ``i`` up to its place; order by f, then by h (nearer the goal first)."""
     f, h, node = heap_f[i], heap_h[i], heap_node[i]
@@ -55,7 +55,7 @@ def _sift_up(heap_f, heap_h, heap_node, i):
     heap_f[i], heap_h[i], heap_node[i] = f, h, node
 
 
-@kernel
+@kernel(inline='always')
 def _sift_down(heap_f, heap_h, heap_node, size):
     """Move the root entry down to its place in a heap of ``size`` entries."""
     i = 0
@@ -76,11 +76,10 @@ def _sift_down(heap_f, heap_h, heap_node, size):
     heap_f[i], heap_h[i], heap_node[i] = f, h, node
 
 
-@kernel
-def _heuristic(node, goal_row, goal_col, stride, knight):
-    """Obstacle-free distance from flat ``node`` to the goal over 8 (or 16) moves [cells]."""
-    dr = abs(node // stride - goal_row)
-    dc = abs(node % stride - goal_col)
+@kernel(inline='always')
+def _heuristic(d_row, d_col, knight):
+    """Obstacle-free distance over 8 (or 16) moves for an offset of the goal [cells]."""
+    dr, dc = abs(d_row), abs(d_col)
     lo, hi = (dr, dc) if dr < dc else (dc, dr)
     if not knight:
         return hi + (SQRT2 - 1.0) * lo
@@ -91,35 +90,29 @@ def _heuristic(node, goal_row, goal_col, stride, knight):
 
 
 @kernel
-def _astar_kernel(free, cost, cost_weight, start, goal, stride,
-                  offsets, lengths, cross_a, cross_b, flag):
+def _astar_run(free, cost, cost_weight, goal, stride, key_scale,
+               offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
+               g, parent, closed, heap_f, heap_h, heap_node, state):
     """
-    Search the flat padded grid ``free`` from ``start`` to ``goal``.
+    Run A* from the heap in ``state = [size, expansions]`` until it ends or the heap is full.
 
-    Returns ``(status, flat_cells, cost, expansions)``: status 0 found, 1
-    cancelled, 2 out of time, 3 no path; ``flat_cells`` from start to goal,
-    knight moves rasterised to 8-connected steps.
+    Returns the status: found, no path, stopped (the flag's value) or
+    :data:`_GROW` (the caller grows the heap and calls again).  No array is
+    reallocated in here: that keeps LLVM's hands free for the loop (a
+    reallocation inside it made the loop about 4x slower).
     """
-    n_cells = free.size
     n_moves = offsets.size
     knight = n_moves > 8
     weighted = cost_weight > 0.0
-    g = np.full(n_cells, np.inf)
-    parent = np.full(n_cells, -1, dtype=np.int32)
-    closed = np.zeros(n_cells, dtype=np.bool_)
     goal_row, goal_col = goal // stride, goal % stride
-    capacity = 4096
-    heap_f = np.empty(capacity)
-    heap_h = np.empty(capacity)
-    heap_node = np.empty(capacity, dtype=np.int32)
-    h0 = _heuristic(start, goal_row, goal_col, stride, knight)
-    heap_f[0], heap_h[0], heap_node[0] = h0, h0, start
-    size = 1
-    g[start] = 0.0
-    expansions = 0
+    capacity = heap_f.size
+    size, expansions = state[0], state[1]
     status = _NO_PATH
     while size > 0:
-        cur = heap_node[0]
+        if size + n_moves > capacity:
+            status = _GROW
+            break
+        cur = np.int64(heap_node[0])
         size -= 1
         if size > 0:
             heap_f[0], heap_h[0], heap_node[0] = heap_f[size], heap_h[size], heap_node[size]
@@ -130,12 +123,14 @@ def _astar_kernel(free, cost, cost_weight, start, goal, stride,
             status = _FOUND
             break
         if (expansions & _POLL_MASK) == 0 and flag[0] != 0:
-            status = flag[0]
+            status = np.int64(flag[0])
             break
         closed[cur] = True
         expansions += 1
         g_cur = g[cur]
         cost_cur = cost[cur] if weighted else 0.0
+        d_row = cur // stride - goal_row
+        d_col = cur % stride - goal_col
         for m in range(n_moves):
             nxt = cur + offsets[m]
             if closed[nxt] or not free[nxt] or not free[cur + cross_a[m]] \
@@ -148,19 +143,62 @@ def _astar_kernel(free, cost, cost_weight, start, goal, stride,
             if g_new < g[nxt]:
                 g[nxt] = g_new
                 parent[nxt] = cur
-                h = _heuristic(nxt, goal_row, goal_col, stride, knight)
-                if size == capacity:
-                    capacity *= 2
-                    grown_f = np.empty(capacity)
-                    grown_h = np.empty(capacity)
-                    grown_node = np.empty(capacity, dtype=np.int32)
-                    grown_f[:size] = heap_f[:size]
-                    grown_h[:size] = heap_h[:size]
-                    grown_node[:size] = heap_node[:size]
-                    heap_f, heap_h, heap_node = grown_f, grown_h, grown_node
-                heap_f[size], heap_h[size], heap_node[size] = g_new + h, h, nxt
+                h = _heuristic(d_row + move_rows[m], d_col + move_cols[m], knight)
+                heap_f[size] = np.floor((g_new + h) * key_scale + 0.5)
+                heap_h[size] = h
+                heap_node[size] = nxt
                 _sift_up(heap_f, heap_h, heap_node, size)
                 size += 1
+    state[0], state[1] = size, expansions
+    return status
+
+
+@kernel
+def _astar_kernel(free, cost, cost_weight, start, goal, stride, key_scale,
+                  offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag):
+    """
+    Search the flat padded grid ``free`` from ``start`` to ``goal``.
+
+    Returns ``(status, flat_cells, cost, expansions)``: status 0 found, 1
+    cancelled, 2 out of time, 3 no path; ``flat_cells`` from start to goal,
+    knight moves rasterised to 8-connected steps.
+
+    The open set is a binary heap with lazy deletion, ordered by
+    ``round(f * key_scale)``, then by h (nearer the goal first).  The
+    rounding matters: sums of the same steps in another order differ in the
+    last bits, and without it that noise, not h, would break the ties of f,
+    and A* would open every cell of an open room.
+    """
+    n_cells = free.size
+    knight = offsets.size > 8
+    g = np.full(n_cells, np.inf)
+    parent = np.full(n_cells, -1, dtype=np.int32)
+    closed = np.zeros(n_cells, dtype=np.bool_)
+    capacity = 1 << 14
+    heap_f = np.empty(capacity)
+    heap_h = np.empty(capacity)
+    heap_node = np.empty(capacity, dtype=np.int32)
+    goal_row, goal_col = goal // stride, goal % stride
+    h0 = _heuristic(start // stride - goal_row, start % stride - goal_col, knight)
+    heap_f[0], heap_h[0], heap_node[0] = np.floor(h0 * key_scale + 0.5), h0, start
+    g[start] = 0.0
+    state = np.array([1, 0], dtype=np.int64)
+    while True:
+        status = _astar_run(free, cost, cost_weight, goal, stride, key_scale,
+                            offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
+                            g, parent, closed, heap_f, heap_h, heap_node, state)
+        if status != _GROW:
+            break
+        size = state[0]
+        capacity *= 2
+        grown_f = np.empty(capacity)
+        grown_h = np.empty(capacity)
+        grown_node = np.empty(capacity, dtype=np.int32)
+        grown_f[:size] = heap_f[:size]
+        grown_h[:size] = heap_h[:size]
+        grown_node[:size] = heap_node[:size]
+        heap_f, heap_h, heap_node = grown_f, grown_h, grown_node
+    expansions = state[1]
     if status != _FOUND:
         return status, np.empty(0, dtype=np.int64), np.inf, expansions
     n_nodes = 1
@@ -177,7 +215,7 @@ def _astar_kernel(free, cost, cost_weight, start, goal, stride,
         prev = np.int64(parent[node])
         if knight:
             diff = node - prev
-            for m in range(8, n_moves):
+            for m in range(8, offsets.size):
                 if offsets[m] == diff:
                     a, b = cross_a[m], cross_b[m]
                     # A straight and a diagonal step where the diagonal's other side
@@ -317,16 +355,20 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     free[pad:pad + height, pad:pad + width] = ~blocked
     cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, pad)
     offsets, lengths, cross_a, cross_b = move_table(connectivity, stride)
+    moves = np.concatenate([NEIGHBOUR_OFFSETS, KNIGHT_OFFSETS])[:len(offsets)]
     s = (int(start[0]) + pad) * stride + int(start[1]) + pad
     t = (int(goal[0]) + pad) * stride + int(goal[1]) + pad
+    # Rounding f to (H + W) / 2**36: far above the noise of summing a few thousand
+    # steps, far below the gap between two different sums of 1 and sqrt(2).
+    key_scale = 2.0 ** 36 / (height + width)
     context, signal = _stop_context(stop, should_stop, deadline)
     with context:
         if signal is not None:
             signal.poll()
         flag = signal.flag if signal is not None else np.zeros(1, dtype=np.int8)
         status, flat, total, expansions = _astar_kernel(
-            free.ravel(), cost, weight, np.int64(s), np.int64(t), np.int64(stride),
-            offsets, lengths, cross_a, cross_b, flag)
+            free.ravel(), cost, weight, np.int64(s), np.int64(t), np.int64(stride), key_scale,
+            offsets, lengths, cross_a, cross_b, moves[:, 0].copy(), moves[:, 1].copy(), flag)
     _raise_stopped(status, 'A*', f'{expansions} expansions')
     if status != _FOUND:
         raise NoPathError(f'no {connectivity}-connected path from {tuple(start)} to '

@@ -48,7 +48,10 @@ def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_
     # A step costs in [1, max_step); a cell settled from bucket k lands in
     # k + 1 ... k + 1 + int(max_step), so this many buckets never wrap onto live ones.
     max_step = lengths.max() * (1.0 + cost_weight)
-    n_buckets = int(max_step) + 3
+    n_buckets = 4
+    while n_buckets < max_step + 3.0:
+        n_buckets *= 2  # a power of two: the slot is a mask, not a division
+    ring_mask = n_buckets - 1
     head = np.full(n_buckets, -1, dtype=np.int32)
     capacity = 1 << 14
     entry_node = np.empty(capacity, dtype=np.int32)
@@ -62,7 +65,7 @@ def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_
     bucket = 0
     settled = 0
     while live > 0:
-        slot = bucket % n_buckets
+        slot = bucket & ring_mask
         e = head[slot]
         if e == -1:
             bucket += 1
@@ -104,7 +107,7 @@ def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_
                         entry_node, entry_next = grown_node, grown_next
                     e = used
                     used += 1
-                slot = int(d_new) % n_buckets
+                slot = np.int64(d_new) & ring_mask
                 entry_node[e] = nxt
                 entry_next[e] = head[slot]
                 head[slot] = e
