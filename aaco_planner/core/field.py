@@ -26,59 +26,47 @@ from .stop import StopSignal
 
 __all__ = ['cost_to_go', 'descend']
 
-_NO_PATH = 3
+_NO_PATH, _GROW = 3, 4
 #: Cells between two reads of the stop flag (a power of two, minus one).
 _POLL_MASK = 1023
 
 
 @kernel
-def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_a, cross_b,
-                  flag):
+def _field_run(nodes, free, cost, cost_weight, offsets, lengths, cross_a, cross_b, flag,
+               dist, done, head, entry_node, entry_next, state):
     """
-    Dijkstra from flat ``goal`` over the padded flat grid; return ``(status, dist)``.
+    Settle cells until the queue is empty, the flag is up or the entry pool is full.
 
-    ``nodes`` are the cells the search may use, ``free`` the cells the corner
-    rule looks at.  Status 0 done, 1 cancelled, 2 out of time.
+    ``state = [bucket, live entries, entries used, first recycled entry,
+    settled cells]`` carries the queue between calls.  Returns 0 done, the
+    flag's value, or :data:`_GROW` (the caller grows the pool and calls
+    again); no array is reallocated in here, which keeps the loop fast.
     """
-    n_cells = nodes.size
     n_moves = offsets.size
     weighted = cost_weight > 0.0
-    dist = np.full(n_cells, np.inf)
-    done = np.zeros(n_cells, dtype=np.bool_)
-    # A step costs in [1, max_step); a cell settled from bucket k lands in
-    # k + 1 ... k + 1 + int(max_step), so this many buckets never wrap onto live ones.
-    max_step = lengths.max() * (1.0 + cost_weight)
-    n_buckets = 4
-    while n_buckets < max_step + 3.0:
-        n_buckets *= 2  # a power of two: the slot is a mask, not a division
-    ring_mask = n_buckets - 1
-    head = np.full(n_buckets, -1, dtype=np.int32)
-    capacity = 1 << 14
-    entry_node = np.empty(capacity, dtype=np.int32)
-    entry_next = np.empty(capacity, dtype=np.int32)
-    free_entry = -1  # recycled entries, so the pool stays the size of the frontier
-    used = 1
-    live = 1
-    entry_node[0], entry_next[0] = goal, -1
-    head[0] = 0
-    dist[goal] = 0.0
-    bucket = 0
-    settled = 0
+    ring_mask = head.size - 1
+    capacity = entry_node.size
+    bucket, live, used, free_entry, settled = state[0], state[1], state[2], state[3], state[4]
+    status = 0
     while live > 0:
+        if free_entry == -1 and used + n_moves > capacity:
+            status = _GROW
+            break
         slot = bucket & ring_mask
         e = head[slot]
         if e == -1:
             bucket += 1
             continue
-        head[slot] = entry_next[e]
         cur = np.int64(entry_node[e])
+        if not done[cur] and (settled & _POLL_MASK) == 0 and flag[0] != 0:
+            status = np.int64(flag[0])
+            break
+        head[slot] = entry_next[e]
         entry_next[e] = free_entry
         free_entry = e
         live -= 1
         if done[cur]:
             continue  # settled from an earlier entry
-        if (settled & _POLL_MASK) == 0 and flag[0] != 0:
-            return np.int64(flag[0]), dist
         done[cur] = True
         settled += 1
         d_cur = dist[cur]
@@ -98,13 +86,6 @@ def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_
                     e = free_entry
                     free_entry = entry_next[e]
                 else:
-                    if used == capacity:
-                        capacity *= 2
-                        grown_node = np.empty(capacity, dtype=np.int32)
-                        grown_next = np.empty(capacity, dtype=np.int32)
-                        grown_node[:used] = entry_node[:used]
-                        grown_next[:used] = entry_next[:used]
-                        entry_node, entry_next = grown_node, grown_next
                     e = used
                     used += 1
                 slot = np.int64(d_new) & ring_mask
@@ -112,7 +93,50 @@ def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_
                 entry_next[e] = head[slot]
                 head[slot] = e
                 live += 1
-    return np.int64(0), dist
+    state[0], state[1], state[2], state[3], state[4] = bucket, live, used, free_entry, settled
+    return status
+
+
+@kernel
+def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_a, cross_b,
+                  flag):
+    """
+    Dijkstra from flat ``goal`` over the padded flat grid; return ``(status, dist)``.
+
+    ``nodes`` are the cells the search may use, ``free`` the cells the corner
+    rule looks at.  Status 0 done, 1 cancelled, 2 out of time.  The queue is a
+    ring of linked lists of entries from one pool; popped entries are
+    recycled, so the pool stays about the size of the frontier.
+    """
+    n_cells = nodes.size
+    dist = np.full(n_cells, np.inf)
+    done = np.zeros(n_cells, dtype=np.bool_)
+    # A step costs in [1, max_step); a cell settled from bucket k lands in
+    # k + 1 ... k + 1 + int(max_step), so this many buckets never wrap onto live ones.
+    max_step = lengths.max() * (1.0 + cost_weight)
+    n_buckets = 4
+    while n_buckets < max_step + 3.0:
+        n_buckets *= 2  # a power of two: the slot is a mask, not a division
+    head = np.full(n_buckets, -1, dtype=np.int32)
+    capacity = 1 << 14
+    entry_node = np.empty(capacity, dtype=np.int32)
+    entry_next = np.empty(capacity, dtype=np.int32)
+    entry_node[0], entry_next[0] = goal, -1
+    head[0] = 0
+    dist[goal] = 0.0
+    state = np.array([0, 1, 1, -1, 0], dtype=np.int64)
+    while True:
+        status = _field_run(nodes, free, cost, cost_weight, offsets, lengths, cross_a, cross_b,
+                            flag, dist, done, head, entry_node, entry_next, state)
+        if status != _GROW:
+            return np.int64(status), dist
+        used = state[2]
+        capacity *= 2
+        grown_node = np.empty(capacity, dtype=np.int32)
+        grown_next = np.empty(capacity, dtype=np.int32)
+        grown_node[:used] = entry_node[:used]
+        grown_next[:used] = entry_next[:used]
+        entry_node, entry_next = grown_node, grown_next
 
 
 def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
