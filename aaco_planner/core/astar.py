@@ -15,7 +15,8 @@ admissible and consistent because every step costs at least its length, so
 the returned path is optimal.
 
 The search is one numba kernel (:func:`_astar_kernel`) over a flat padded grid
-with a binary heap of flat arrays; it releases the GIL and reads a stop flag (:class:`.stop.StopSignal`)
+with an open set of flat arrays (a ring of f-buckets, the lowest one a binary
+heap); it releases the GIL and reads a stop flag (:class:`.stop.StopSignal`)
 every 1024 expansions.
 """
 
@@ -92,26 +93,53 @@ def _heuristic(d_row, d_col, knight):
 @kernel
 def _astar_run(free, cost, cost_weight, goal, stride, key_scale,
                offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
-               g, parent, closed, heap_f, heap_h, heap_node, state):
+               g, parent, closed, heap_f, heap_h, heap_node,
+               head, entry_node, entry_g, entry_h, entry_next, state):
     """
-    Run A* from the heap in ``state = [size, expansions]`` until it ends or the heap is full.
+    Run A* on the open set in ``state`` until it ends or an array is full.
 
-    Returns the status: found, no path, stopped (the flag's value) or
-    :data:`_GROW` (the caller grows the heap and calls again).  No array is
-    reallocated in here: that keeps LLVM's hands free for the loop (a
-    reallocation inside it made the loop about 4x slower).
+    ``state = [heap size, expansions, bucket, live entries, entries used,
+    first recycled entry]``.  Returns the status: found, no path, stopped
+    (the flag's value) or :data:`_GROW` (the caller grows the heap and the
+    entry pool and calls again).  No array is reallocated in here: that keeps
+    LLVM's hands free for the loop (a reallocation inside it made the loop
+    about 4x slower).
     """
     n_moves = offsets.size
     knight = n_moves > 8
     weighted = cost_weight > 0.0
     goal_row, goal_col = goal // stride, goal % stride
-    capacity = heap_f.size
-    size, expansions = state[0], state[1]
+    ring_mask = head.size - 1
+    heap_capacity = heap_f.size
+    pool_capacity = entry_node.size
+    size, expansions, bucket = state[0], state[1], state[2]
+    live, used, free_entry = state[3], state[4], state[5]
     status = _NO_PATH
-    while size > 0:
-        if size + n_moves > capacity:
+    while True:
+        if size + n_moves > heap_capacity or used + n_moves > pool_capacity:
             status = _GROW
             break
+        slot = bucket & ring_mask
+        e = head[slot]
+        if e != -1:
+            # Entries of the bucket just reached join the heap, all before any pop.
+            head[slot] = entry_next[e]
+            node = entry_node[e]
+            if not closed[node] and entry_g[e] == g[node]:  # else a stale entry
+                heap_f[size] = np.floor((entry_g[e] + entry_h[e]) * key_scale + 0.5)
+                heap_h[size] = entry_h[e]
+                heap_node[size] = node
+                _sift_up(heap_f, heap_h, heap_node, size)
+                size += 1
+            entry_next[e] = free_entry
+            free_entry = e
+            live -= 1
+            continue
+        if size == 0:
+            if live == 0:
+                break
+            bucket += 1
+            continue
         cur = np.int64(heap_node[0])
         size -= 1
         if size > 0:
@@ -144,13 +172,36 @@ def _astar_run(free, cost, cost_weight, goal, stride, key_scale,
                 g[nxt] = g_new
                 parent[nxt] = cur
                 h = _heuristic(d_row + move_rows[m], d_col + move_cols[m], knight)
-                heap_f[size] = np.floor((g_new + h) * key_scale + 0.5)
-                heap_h[size] = h
-                heap_node[size] = nxt
-                _sift_up(heap_f, heap_h, heap_node, size)
-                size += 1
-    state[0], state[1] = size, expansions
+                f = g_new + h
+                if np.int64(f) <= bucket:
+                    heap_f[size] = np.floor(f * key_scale + 0.5)
+                    heap_h[size] = h
+                    heap_node[size] = nxt
+                    _sift_up(heap_f, heap_h, heap_node, size)
+                    size += 1
+                    continue
+                if free_entry != -1:
+                    e = free_entry
+                    free_entry = entry_next[e]
+                else:
+                    e = used
+                    used += 1
+                slot = np.int64(f) & ring_mask
+                entry_node[e], entry_g[e], entry_h[e] = nxt, g_new, h
+                entry_next[e] = head[slot]
+                head[slot] = e
+                live += 1
+    state[0], state[1], state[2] = size, expansions, bucket
+    state[3], state[4], state[5] = live, used, free_entry
     return status
+
+
+@kernel
+def _grown(values, size):
+    """Return a copy of ``values[:size]`` in an array twice as long."""
+    grown = np.empty(2 * values.size, dtype=values.dtype)
+    grown[:size] = values[:size]
+    return grown
 
 
 @kernel
@@ -163,41 +214,56 @@ def _astar_kernel(free, cost, cost_weight, start, goal, stride, key_scale,
     cancelled, 2 out of time, 3 no path; ``flat_cells`` from start to goal,
     knight moves rasterised to 8-connected steps.
 
-    The open set is a binary heap with lazy deletion, ordered by
-    ``round(f * key_scale)``, then by h (nearer the goal first).  The
-    rounding matters: sums of the same steps in another order differ in the
-    last bits, and without it that noise, not h, would break the ties of f,
-    and A* would open every cell of an open room.
+    The open set is a ring of buckets one unit of f wide.  Only the lowest
+    bucket is a binary heap, so cells leave in exactly the order of one big
+    heap while the heap stays small enough for the cache; later buckets are
+    linked lists of ``(cell, g, h)`` entries from one recycled pool, and an
+    entry whose g is no longer the cell's is dropped when its bucket comes
+    up.  The heap orders by ``round(f * key_scale)``, then by h (nearer the
+    goal first).  The rounding matters: sums of the same steps in another
+    order differ in the last bits, and without it that noise, not h, would
+    break the ties of f, and A* would open every cell of an open room.
     """
     n_cells = free.size
     knight = offsets.size > 8
     g = np.full(n_cells, np.inf)
     parent = np.full(n_cells, -1, dtype=np.int32)
     closed = np.zeros(n_cells, dtype=np.bool_)
-    capacity = 1 << 14
-    heap_f = np.empty(capacity)
-    heap_h = np.empty(capacity)
-    heap_node = np.empty(capacity, dtype=np.int32)
+    heap_f = np.empty(1 << 12)
+    heap_h = np.empty(1 << 12)
+    heap_node = np.empty(1 << 12, dtype=np.int32)
+    # f grows by less than two steps per expansion (the heuristic is a metric over
+    # the moves), so a ring of this many buckets never wraps onto a live one.
+    max_step = lengths.max() * (1.0 + cost_weight)
+    n_buckets = 4
+    while n_buckets < 2.0 * max_step + 3.0:
+        n_buckets *= 2
+    head = np.full(n_buckets, -1, dtype=np.int32)
+    entry_node = np.empty(1 << 12, dtype=np.int32)
+    entry_g = np.empty(1 << 12)
+    entry_h = np.empty(1 << 12)
+    entry_next = np.empty(1 << 12, dtype=np.int32)
     goal_row, goal_col = goal // stride, goal % stride
     h0 = _heuristic(start // stride - goal_row, start % stride - goal_col, knight)
     heap_f[0], heap_h[0], heap_node[0] = np.floor(h0 * key_scale + 0.5), h0, start
     g[start] = 0.0
-    state = np.array([1, 0], dtype=np.int64)
+    state = np.array([1, 0, np.int64(h0), 0, 0, -1], dtype=np.int64)
     while True:
         status = _astar_run(free, cost, cost_weight, goal, stride, key_scale,
                             offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
-                            g, parent, closed, heap_f, heap_h, heap_node, state)
+                            g, parent, closed, heap_f, heap_h, heap_node,
+                            head, entry_node, entry_g, entry_h, entry_next, state)
         if status != _GROW:
             break
-        size = state[0]
-        capacity *= 2
-        grown_f = np.empty(capacity)
-        grown_h = np.empty(capacity)
-        grown_node = np.empty(capacity, dtype=np.int32)
-        grown_f[:size] = heap_f[:size]
-        grown_h[:size] = heap_h[:size]
-        grown_node[:size] = heap_node[:size]
-        heap_f, heap_h, heap_node = grown_f, grown_h, grown_node
+        if state[0] + offsets.size > heap_f.size:
+            heap_f = _grown(heap_f, state[0])
+            heap_h = _grown(heap_h, state[0])
+            heap_node = _grown(heap_node, state[0])
+        if state[4] + offsets.size > entry_node.size:
+            entry_node = _grown(entry_node, state[4])
+            entry_g = _grown(entry_g, state[4])
+            entry_h = _grown(entry_h, state[4])
+            entry_next = _grown(entry_next, state[4])
     expansions = state[1]
     if status != _FOUND:
         return status, np.empty(0, dtype=np.int64), np.inf, expansions
