@@ -396,3 +396,59 @@ def test_nav2_warehouse_equals_the_old_astar(connectivity):
     cells, cost = astar(blocked, start, goal, connectivity=connectivity)
     assert cost == pytest.approx(expected, abs=1e-6)
     assert_valid_path(blocked, cells, start, goal, path_length(cells))
+
+
+# ---------------------------------------------------------------------------
+# Kernel internals that decide the speed
+
+
+def kernel_expansions(blocked, start, goal):
+    """Return the number of cells the compiled kernel expands (through its private API)."""
+    import sys
+    from aaco_planner.core.moves import move_table
+    module = sys.modules['aaco_planner.core.astar']
+    height, width = blocked.shape
+    stride = width + 2
+    free = np.zeros((height + 2, stride), bool)
+    free[1:-1, 1:-1] = ~blocked
+    offsets, lengths, cross_a, cross_b = move_table(8, stride)
+    status, _, cost, expansions = module._astar_kernel(
+        free.ravel(), np.zeros(1, np.float32), 0.0,
+        np.int64((start[0] + 1) * stride + start[1] + 1),
+        np.int64((goal[0] + 1) * stride + goal[1] + 1), np.int64(stride),
+        2.0 ** 36 / (height + width), offsets, lengths, cross_a, cross_b,
+        NEIGHBOUR_OFFSETS[:, 0].copy(), NEIGHBOUR_OFFSETS[:, 1].copy(),
+        np.zeros(1, np.int8))
+    assert status == 0
+    return expansions, cost
+
+
+def test_ties_of_f_go_to_the_cell_nearer_the_goal():
+    """On an open room every cell between start and goal ties on f; h must break the ties."""
+    blocked = np.zeros((400, 250), bool)
+    expansions, cost = kernel_expansions(blocked, (0, 0), (399, 249))
+    assert cost == pytest.approx(249 * SQRT2 + 150)
+    # One expansion per step of the path, not the ~60 000 cells of the parallelogram.
+    assert expansions <= 2 * 400
+
+
+def test_every_kernel_is_compiled_by_warm_up():
+    """In a fresh process, ``warm_up`` alone compiles every search kernel."""
+    import subprocess
+    import sys
+    code = '\n'.join([
+        'import sys',
+        'from aaco_planner.core import jit',
+        'import aaco_planner.core.field',
+        'astar = sys.modules["aaco_planner.core.astar"]',
+        'field = sys.modules["aaco_planner.core.field"]',
+        'kernels = [astar._astar_kernel, field._field_kernel, field._descend_kernel]',
+        'assert not any(k.signatures for k in kernels)',
+        'jit.warm_up()',
+        'print([len(k.signatures) for k in kernels])',
+    ])
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    # One A* and one field version; the descent for float64 and float32 fields.
+    assert out.stdout.split() == ['[1,', '1,', '2]']
