@@ -409,7 +409,7 @@ def kernel_expansions(blocked, start, goal):
     module = sys.modules['aaco_planner.core.astar']
     height, width = blocked.shape
     stride = width + 2
-    free = np.zeros((height + 2, stride), bool)
+    free = np.zeros((height + 2, stride), np.uint8)
     free[1:-1, 1:-1] = ~blocked
     offsets, lengths, cross_a, cross_b = move_table(8, stride)
     status, _, cost, expansions = module._astar_kernel(

@@ -38,6 +38,8 @@ __all__ = ['astar', 'path_length', 'CONNECTIVITIES', 'NEIGHBOUR_OFFSETS', 'STEP_
 
 #: Kernel status codes (1 and 2 are the stop flag's values).
 _FOUND, _NO_PATH, _GROW = 0, 3, 4
+#: Values of the kernel's cell array.
+_BLOCKED, _OPEN, _CLOSED = 0, 1, 2
 #: Expansions between two reads of the stop flag (a power of two, minus one).
 _POLL_MASK = 1023
 
@@ -91,9 +93,9 @@ def _heuristic(d_row, d_col, knight):
 
 
 @kernel
-def _astar_run(free, cost, cost_weight, goal, stride, key_scale,
+def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
                offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
-               g, parent, closed, heap_f, heap_h, heap_node,
+               g, parent, heap_f, heap_h, heap_node,
                head, entry_node, entry_g, entry_h, entry_next, state):
     """
     Run A* on the open set in ``state`` until it ends or an array is full.
@@ -125,7 +127,7 @@ def _astar_run(free, cost, cost_weight, goal, stride, key_scale,
             # Entries of the bucket just reached join the heap, all before any pop.
             head[slot] = entry_next[e]
             node = entry_node[e]
-            if not closed[node] and entry_g[e] == g[node]:  # else a stale entry
+            if cells[node] != _CLOSED and entry_g[e] == g[node]:  # else a stale entry
                 heap_f[size] = np.floor((entry_g[e] + entry_h[e]) * key_scale + 0.5)
                 heap_h[size] = entry_h[e]
                 heap_node[size] = node
@@ -145,7 +147,7 @@ def _astar_run(free, cost, cost_weight, goal, stride, key_scale,
         if size > 0:
             heap_f[0], heap_h[0], heap_node[0] = heap_f[size], heap_h[size], heap_node[size]
             _sift_down(heap_f, heap_h, heap_node, size)
-        if closed[cur]:
+        if cells[cur] == _CLOSED:
             continue  # a stale entry of a cell closed already
         if cur == goal:
             status = _FOUND
@@ -153,7 +155,7 @@ def _astar_run(free, cost, cost_weight, goal, stride, key_scale,
         if (expansions & _POLL_MASK) == 0 and flag[0] != 0:
             status = np.int64(flag[0])
             break
-        closed[cur] = True
+        cells[cur] = _CLOSED
         expansions += 1
         g_cur = g[cur]
         cost_cur = cost[cur] if weighted else 0.0
@@ -161,8 +163,8 @@ def _astar_run(free, cost, cost_weight, goal, stride, key_scale,
         d_col = cur % stride - goal_col
         for m in range(n_moves):
             nxt = cur + offsets[m]
-            if closed[nxt] or not free[nxt] or not free[cur + cross_a[m]] \
-                    or not free[cur + cross_b[m]]:
+            if cells[nxt] != _OPEN or cells[cur + cross_a[m]] == _BLOCKED \
+                    or cells[cur + cross_b[m]] == _BLOCKED:
                 continue
             step = lengths[m]
             if weighted:
@@ -205,10 +207,13 @@ def _grown(values, size):
 
 
 @kernel
-def _astar_kernel(free, cost, cost_weight, start, goal, stride, key_scale,
+def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
                   offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag):
     """
-    Search the flat padded grid ``free`` from ``start`` to ``goal``.
+    Search the flat padded grid ``cells`` from ``start`` to ``goal``.
+
+    ``cells`` is uint8, 0 blocked and 1 free; the search marks closed cells 2
+    in it (one byte array for both, so fewer cache lines per expansion).
 
     Returns ``(status, flat_cells, cost, expansions)``: status 0 found, 1
     cancelled, 2 out of time, 3 no path; ``flat_cells`` from start to goal,
@@ -224,11 +229,10 @@ def _astar_kernel(free, cost, cost_weight, start, goal, stride, key_scale,
     order differ in the last bits, and without it that noise, not h, would
     break the ties of f, and A* would open every cell of an open room.
     """
-    n_cells = free.size
+    n_cells = cells.size
     knight = offsets.size > 8
     g = np.full(n_cells, np.inf)
     parent = np.full(n_cells, -1, dtype=np.int32)
-    closed = np.zeros(n_cells, dtype=np.bool_)
     heap_f = np.empty(1 << 12)
     heap_h = np.empty(1 << 12)
     heap_node = np.empty(1 << 12, dtype=np.int32)
@@ -249,9 +253,9 @@ def _astar_kernel(free, cost, cost_weight, start, goal, stride, key_scale,
     g[start] = 0.0
     state = np.array([1, 0, np.int64(h0), 0, 0, -1], dtype=np.int64)
     while True:
-        status = _astar_run(free, cost, cost_weight, goal, stride, key_scale,
+        status = _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
                             offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
-                            g, parent, closed, heap_f, heap_h, heap_node,
+                            g, parent, heap_f, heap_h, heap_node,
                             head, entry_node, entry_g, entry_h, entry_next, state)
         if status != _GROW:
             break
@@ -286,10 +290,10 @@ def _astar_kernel(free, cost, cost_weight, start, goal, stride, key_scale,
                     a, b = cross_a[m], cross_b[m]
                     # A straight and a diagonal step where the diagonal's other side
                     # cell is free too, else three straight steps through both.
-                    if free[node - (b - a)]:
+                    if cells[node - (b - a)] != _BLOCKED:
                         chain[k] = prev + a
                         k += 1
-                    elif free[prev + (b - a)]:
+                    elif cells[prev + (b - a)] != _BLOCKED:
                         chain[k] = prev + b
                         k += 1
                     else:
@@ -417,8 +421,8 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     height, width = blocked.shape
     pad = 1 if connectivity == 8 else 2  # knight moves reach two cells out
     stride = width + 2 * pad
-    free = np.zeros((height + 2 * pad, stride), dtype=bool)
-    free[pad:pad + height, pad:pad + width] = ~blocked
+    padded = np.zeros((height + 2 * pad, stride), dtype=np.uint8)  # 1 free, 0 blocked
+    padded[pad:pad + height, pad:pad + width] = ~blocked
     cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, pad)
     offsets, lengths, cross_a, cross_b = move_table(connectivity, stride)
     moves = np.concatenate([NEIGHBOUR_OFFSETS, KNIGHT_OFFSETS])[:len(offsets)]
@@ -433,7 +437,7 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
             signal.poll()
         flag = signal.flag if signal is not None else np.zeros(1, dtype=np.int8)
         status, flat, total, expansions = _astar_kernel(
-            free.ravel(), cost, weight, np.int64(s), np.int64(t), np.int64(stride), key_scale,
+            padded.ravel(), cost, weight, np.int64(s), np.int64(t), np.int64(stride), key_scale,
             offsets, lengths, cross_a, cross_b, moves[:, 0].copy(), moves[:, 1].copy(), flag)
     _raise_stopped(status, 'A*', f'{expansions} expansions')
     if status != _FOUND:
