@@ -27,13 +27,15 @@ from .stop import StopSignal
 __all__ = ['cost_to_go', 'descend']
 
 _NO_PATH, _GROW = 3, 4
+#: Values of the field kernel's cell array.
+_BLOCKED, _FREE, _NODE, _DONE = 0, 1, 2, 3
 #: Cells between two reads of the stop flag (a power of two, minus one).
 _POLL_MASK = 1023
 
 
 @kernel
-def _field_run(nodes, free, cost, cost_weight, offsets, lengths, cross_a, cross_b, flag,
-               dist, done, head, entry_node, entry_next, state):
+def _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b, flag,
+               dist, head, entry_node, entry_next, state):
     """
     Settle cells until the queue is empty, the flag is up or the entry pool is full.
 
@@ -58,23 +60,23 @@ def _field_run(nodes, free, cost, cost_weight, offsets, lengths, cross_a, cross_
             bucket += 1
             continue
         cur = np.int64(entry_node[e])
-        if not done[cur] and (settled & _POLL_MASK) == 0 and flag[0] != 0:
+        if cells[cur] != _DONE and (settled & _POLL_MASK) == 0 and flag[0] != 0:
             status = np.int64(flag[0])
             break
         head[slot] = entry_next[e]
         entry_next[e] = free_entry
         free_entry = e
         live -= 1
-        if done[cur]:
+        if cells[cur] == _DONE:
             continue  # settled from an earlier entry
-        done[cur] = True
+        cells[cur] = _DONE
         settled += 1
         d_cur = dist[cur]
         cost_cur = cost[cur] if weighted else 0.0
         for m in range(n_moves):
             nxt = cur + offsets[m]
-            if done[nxt] or not nodes[nxt] or not free[cur + cross_a[m]] \
-                    or not free[cur + cross_b[m]]:
+            if cells[nxt] != _NODE or cells[cur + cross_a[m]] == _BLOCKED \
+                    or cells[cur + cross_b[m]] == _BLOCKED:
                 continue
             step = lengths[m]
             if weighted:
@@ -98,19 +100,19 @@ def _field_run(nodes, free, cost, cost_weight, offsets, lengths, cross_a, cross_
 
 
 @kernel
-def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_a, cross_b,
-                  flag):
+def _field_kernel(cells, cost, cost_weight, goal, offsets, lengths, cross_a, cross_b, flag):
     """
     Dijkstra from flat ``goal`` over the padded flat grid; return ``(status, dist)``.
 
-    ``nodes`` are the cells the search may use, ``free`` the cells the corner
-    rule looks at.  Status 0 done, 1 cancelled, 2 out of time.  The queue is a
+    ``cells`` (uint8) holds 0 for blocked, 1 for free cells the search may not
+    use (outside the node mask; the corner rule still sees them as free), 2
+    for the cells it may use; it marks settled cells 3.  Status 0 done, 1
+    cancelled, 2 out of time.  The queue is a
     ring of linked lists of entries from one pool; popped entries are
     recycled, so the pool stays about the size of the frontier.
     """
-    n_cells = nodes.size
+    n_cells = cells.size
     dist = np.full(n_cells, np.inf)
-    done = np.zeros(n_cells, dtype=np.bool_)
     # A step costs in [1, max_step); a cell settled from bucket k lands in
     # k + 1 ... k + 1 + int(max_step), so this many buckets never wrap onto live ones.
     max_step = lengths.max() * (1.0 + cost_weight)
@@ -126,8 +128,8 @@ def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_
     dist[goal] = 0.0
     state = np.array([0, 1, 1, -1, 0], dtype=np.int64)
     while True:
-        status = _field_run(nodes, free, cost, cost_weight, offsets, lengths, cross_a, cross_b,
-                            flag, dist, done, head, entry_node, entry_next, state)
+        status = _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b,
+                            flag, dist, head, entry_node, entry_next, state)
         if status != _GROW:
             return np.int64(status), dist
         used = state[2]
@@ -201,16 +203,16 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
         raise NoPathError(f'goal {tuple(goal)} is outside the grid, blocked or outside '
                           'the node mask')
     stride = width + 2
-    padded_nodes = np.zeros((height + 2, stride), dtype=bool)
-    padded_nodes[1:-1, 1:-1] = nodes
-    padded_free = np.zeros((height + 2, stride), dtype=bool)
-    padded_free[1:-1, 1:-1] = ~blocked
+    padded = np.zeros((height + 2, stride), dtype=np.uint8)
+    inner = padded[1:-1, 1:-1]
+    inner[...] = ~blocked   # _FREE
+    inner += nodes          # _NODE where the search may go
     cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, 1)
     offsets, lengths, cross_a, cross_b = move_table(8, stride)
     if stop is not None:
         stop.poll()
     flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
-    status, dist = _field_kernel(padded_nodes.ravel(), padded_free.ravel(), cost, weight,
+    status, dist = _field_kernel(padded.ravel(), cost, weight,
                                  np.int64((row + 1) * stride + col + 1),
                                  offsets, lengths, cross_a, cross_b, flag)
     _raise_stopped(int(status), 'the cost-to-go field')
