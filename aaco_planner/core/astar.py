@@ -370,13 +370,14 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     stop : StopSignal, optional
         Its flag is read every 1024 expansions; the caller runs it (``with``).
     cell_cost : ndarray of float, shape (H, W), optional
-        A cost per cell in [0, 1); a step of length L from a to b costs
-        ``L * (1 + cost_weight * (cell_cost[a] + cell_cost[b]) / 2)``.
+        A cost per cell in [0, 1) (used as float32); a step of length L from
+        a to b costs ``L * (1 + cost_weight * (cell_cost[a] + cell_cost[b]) / 2)``.
     cost_weight : float
         Weight of ``cell_cost`` (>= 0; 0 gives the length-only search).
     should_stop : callable, optional
         Kept for older callers: wrapped with ``deadline`` in a
-        :class:`StopSignal` when ``stop`` is not given.
+        :class:`StopSignal` (watched for the length of the call) when
+        ``stop`` is not given; ignored when it is.
     deadline : float, optional
         A ``time.perf_counter()`` value after which the search gives up; as
         ``should_stop``.
