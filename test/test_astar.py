@@ -452,3 +452,30 @@ def test_every_kernel_is_compiled_by_warm_up():
     assert out.returncode == 0, out.stderr
     # One A* and one field version; the descent for float64 and float32 fields.
     assert out.stdout.split() == ['[1,', '1,', '2]']
+
+
+def test_move_model_tables():
+    """The knight tables and the flat move table agree with the move rules the oracle spells out."""
+    from aaco_planner.core.moves import (CONNECTIVITIES, KNIGHT_COSTS, KNIGHT_CROSSED,
+                                         KNIGHT_OFFSETS, move_table)
+    from oracle_search import _moves
+    assert CONNECTIVITIES == (8, 16)
+    assert np.allclose(KNIGHT_COSTS, np.hypot(*KNIGHT_OFFSETS.T))
+    rules = {(dr, dc): sorted(need) for dr, dc, need in _moves(16)}
+    for (dr, dc), crossed in zip(KNIGHT_OFFSETS.tolist(), KNIGHT_CROSSED.tolist()):
+        assert sorted(tuple(c) for c in crossed) == rules[(dr, dc)]
+        # In the order the move passes them: the first touches the source's row or column.
+        assert 0 in crossed[0] and 0 not in crossed[1]
+    stride = 10
+    for connectivity in CONNECTIVITIES:
+        offsets, lengths, cross_a, cross_b = move_table(connectivity, stride)
+        assert len(offsets) == connectivity == len(set(offsets.tolist()))
+        for off, length, a, b in zip(offsets, lengths, cross_a, cross_b):
+            dr, dc = divmod(int(off) + 2 * stride + 2, stride)
+            dr, dc = dr - 2, dc - 2
+            assert length == pytest.approx(math.hypot(dr, dc))
+            need = sorted({divmod(int(x) + 2 * stride + 2, stride) for x in (a, b)})
+            need = sorted((r - 2, c - 2) for r, c in need if (r - 2, c - 2) != (0, 0))
+            assert need == rules[(dr, dc)]
+    with pytest.raises(ValueError, match='8 or 16'):
+        move_table(4, stride)
