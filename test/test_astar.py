@@ -267,7 +267,7 @@ def test_cost_layer_optimal_against_dijkstra(seed, connectivity):
     rng, blocked, cell_cost, free = random_case(2000 + seed)
     if len(free) < 2:
         pytest.skip('no free cells')
-    weight = float(rng.choice([0.5, 3.0, 10.0]))
+    weight = float(rng.choice([0.5, 3.0, 10.0, 50.0]))
     for _ in range(5):
         s, g = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2))
         best = dijkstra(blocked, s, g, connectivity, cell_cost=cell_cost, cost_weight=weight)

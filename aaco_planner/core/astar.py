@@ -42,6 +42,8 @@ _FOUND, _NO_PATH, _GROW = 0, 3, 4
 _BLOCKED, _OPEN, _CLOSED = 0, 1, 2
 #: Expansions between two reads of the stop flag (a power of two, minus one).
 _POLL_MASK = 1023
+#: Buckets of the open set per unit of f.
+_BUCKETS_PER_UNIT = 8.0
 
 
 @kernel(inline='always')
@@ -175,7 +177,8 @@ def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
                 parent[nxt] = cur
                 h = _heuristic(d_row + move_rows[m], d_col + move_cols[m], knight)
                 f = g_new + h
-                if np.int64(f) <= bucket:
+                b = np.int64(f * _BUCKETS_PER_UNIT)
+                if b <= bucket:
                     heap_f[size] = np.floor(f * key_scale + 0.5)
                     heap_h[size] = h
                     heap_node[size] = nxt
@@ -188,7 +191,7 @@ def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
                 else:
                     e = used
                     used += 1
-                slot = np.int64(f) & ring_mask
+                slot = b & ring_mask
                 entry_node[e], entry_g[e], entry_h[e] = nxt, g_new, h
                 entry_next[e] = head[slot]
                 head[slot] = e
@@ -219,7 +222,7 @@ def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
     cancelled, 2 out of time, 3 no path; ``flat_cells`` from start to goal,
     knight moves rasterised to 8-connected steps.
 
-    The open set is a ring of buckets one unit of f wide.  Only the lowest
+    The open set is a ring of buckets 1/8 unit of f wide.  Only the lowest
     bucket is a binary heap, so cells leave in exactly the order of one big
     heap while the heap stays small enough for the cache; later buckets are
     linked lists of ``(cell, g, h)`` entries from one recycled pool, and an
@@ -238,9 +241,11 @@ def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
     heap_node = np.empty(1 << 12, dtype=np.int32)
     # f grows by less than two steps per expansion (the heuristic is a metric over
     # the moves), so a ring of this many buckets never wraps onto a live one.
+    # Narrow buckets keep the heap small (1/8 was about 2x faster than 1 on the
+    # Nav2 warehouse; noisy).
     max_step = lengths.max() * (1.0 + cost_weight)
     n_buckets = 4
-    while n_buckets < 2.0 * max_step + 3.0:
+    while n_buckets < (2.0 * max_step + 1.0) * _BUCKETS_PER_UNIT + 2.0:
         n_buckets *= 2
     head = np.full(n_buckets, -1, dtype=np.int32)
     entry_node = np.empty(1 << 12, dtype=np.int32)
@@ -251,7 +256,7 @@ def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
     h0 = _heuristic(start // stride - goal_row, start % stride - goal_col, knight)
     heap_f[0], heap_h[0], heap_node[0] = np.floor(h0 * key_scale + 0.5), h0, start
     g[start] = 0.0
-    state = np.array([1, 0, np.int64(h0), 0, 0, -1], dtype=np.int64)
+    state = np.array([1, 0, np.int64(h0 * _BUCKETS_PER_UNIT), 0, 0, -1], dtype=np.int64)
     while True:
         status = _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
                             offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
