@@ -455,7 +455,7 @@ def test_every_kernel_is_compiled_by_warm_up():
 
 
 def test_move_model_tables():
-    """The knight tables and the flat move table agree with the move rules the oracle spells out."""
+    """The knight and flat move tables agree with the move rules the oracle spells out."""
     from aaco_planner.core.moves import (CONNECTIVITIES, KNIGHT_COSTS, KNIGHT_CROSSED,
                                          KNIGHT_OFFSETS, move_table)
     from oracle_search import _moves
