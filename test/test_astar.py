@@ -479,3 +479,31 @@ def test_move_model_tables():
             assert need == rules[(dr, dc)]
     with pytest.raises(ValueError, match='8 or 16'):
         move_table(4, stride)
+
+
+def test_threads_in_parallel_get_the_same_answers():
+    """The kernels release the GIL and share no state: parallel calls equal serial ones."""
+    from concurrent.futures import ThreadPoolExecutor
+    from aaco_planner.core.field import cost_to_go
+    cases = []
+    for seed in range(8):
+        rng = np.random.default_rng(500 + seed)
+        blocked = rng.random((120, 90)) < 0.3
+        blocked[0, 0] = blocked[119, 89] = False
+        cases.append((blocked, 8 if seed % 2 else 16))
+
+    def run(case):
+        blocked, connectivity = case
+        try:
+            cells, cost = astar(blocked, (0, 0), (119, 89), connectivity=connectivity)
+        except NoPathError:
+            cells, cost = None, math.inf
+        return cells, cost, cost_to_go(blocked, (119, 89))
+
+    serial = [run(case) for case in cases]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        parallel = list(pool.map(run, cases))
+    for (cells_a, cost_a, field_a), (cells_b, cost_b, field_b) in zip(serial, parallel):
+        assert cost_a == cost_b and np.array_equal(field_a, field_b)
+        assert (cells_a is None and cells_b is None) or np.array_equal(cells_a, cells_b)
+    assert any(math.isfinite(cost) for _, cost, _ in serial)
