@@ -268,7 +268,7 @@ def test_cost_layer_optimal_against_dijkstra(seed, connectivity):
     rng, blocked, cell_cost, free = random_case(2000 + seed)
     if len(free) < 2:
         pytest.skip('no free cells')
-    weight = float(rng.choice([0.5, 3.0, 10.0]))
+    weight = float(rng.choice([0.5, 3.0, 10.0, 50.0]))
     for _ in range(5):
         s, g = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2))
         best = dijkstra(blocked, s, g, connectivity, cell_cost=cell_cost, cost_weight=weight)
@@ -397,3 +397,114 @@ def test_nav2_warehouse_equals_the_old_astar(connectivity):
     cells, cost = astar(blocked, start, goal, connectivity=connectivity)
     assert cost == pytest.approx(expected, abs=1e-6)
     assert_valid_path(blocked, cells, start, goal, path_length(cells))
+
+
+# ---------------------------------------------------------------------------
+# Kernel internals that decide the speed
+
+
+def kernel_expansions(blocked, start, goal):
+    """Return the number of cells the compiled kernel expands (through its private API)."""
+    import sys
+    from aaco_planner.core.moves import move_table
+    module = sys.modules['aaco_planner.core.astar']
+    height, width = blocked.shape
+    stride = width + 2
+    free = np.zeros((height + 2, stride), np.uint8)
+    free[1:-1, 1:-1] = ~blocked
+    offsets, lengths, cross_a, cross_b = move_table(8, stride)
+    status, _, cost, expansions = module._astar_kernel(
+        free.ravel(), np.zeros(1, np.float32), 0.0,
+        np.int64((start[0] + 1) * stride + start[1] + 1),
+        np.int64((goal[0] + 1) * stride + goal[1] + 1), np.int64(stride),
+        2.0 ** 36 / (height + width), offsets, lengths, cross_a, cross_b,
+        NEIGHBOUR_OFFSETS[:, 0].copy(), NEIGHBOUR_OFFSETS[:, 1].copy(),
+        np.zeros(1, np.int8))
+    assert status == 0
+    return expansions, cost
+
+
+def test_ties_of_f_go_to_the_cell_nearer_the_goal():
+    """On an open room every cell between start and goal ties on f; h must break the ties."""
+    blocked = np.zeros((400, 250), bool)
+    expansions, cost = kernel_expansions(blocked, (0, 0), (399, 249))
+    assert cost == pytest.approx(249 * SQRT2 + 150)
+    # One expansion per step of the path, not the ~60 000 cells of the parallelogram.
+    assert expansions <= 2 * 400
+
+
+def test_every_kernel_is_compiled_by_warm_up():
+    """In a fresh process, ``warm_up`` alone compiles every search kernel."""
+    import subprocess
+    import sys
+    code = '\n'.join([
+        'import sys',
+        'from aaco_planner.core import jit',
+        'import aaco_planner.core.field',
+        'astar = sys.modules["aaco_planner.core.astar"]',
+        'field = sys.modules["aaco_planner.core.field"]',
+        'kernels = [astar._astar_kernel, field._field_kernel, field._descend_kernel]',
+        'assert not any(k.signatures for k in kernels)',
+        'jit.warm_up()',
+        'print([len(k.signatures) for k in kernels])',
+    ])
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    # One A* and one field version; the descent for float64 and float32 fields.
+    assert out.stdout.split() == ['[1,', '1,', '2]']
+
+
+def test_move_model_tables():
+    """The knight and flat move tables agree with the move rules the oracle spells out."""
+    from aaco_planner.core.moves import (CONNECTIVITIES, KNIGHT_COSTS, KNIGHT_CROSSED,
+                                         KNIGHT_OFFSETS, move_table)
+    from oracle_search import _moves
+    assert CONNECTIVITIES == (8, 16)
+    assert np.allclose(KNIGHT_COSTS, np.hypot(*KNIGHT_OFFSETS.T))
+    rules = {(dr, dc): sorted(need) for dr, dc, need in _moves(16)}
+    for (dr, dc), crossed in zip(KNIGHT_OFFSETS.tolist(), KNIGHT_CROSSED.tolist()):
+        assert sorted(tuple(c) for c in crossed) == rules[(dr, dc)]
+        # In the order the move passes them: the first touches the source's row or column.
+        assert 0 in crossed[0] and 0 not in crossed[1]
+    stride = 10
+    for connectivity in CONNECTIVITIES:
+        offsets, lengths, cross_a, cross_b = move_table(connectivity, stride)
+        assert len(offsets) == connectivity == len(set(offsets.tolist()))
+        for off, length, a, b in zip(offsets, lengths, cross_a, cross_b):
+            dr, dc = divmod(int(off) + 2 * stride + 2, stride)
+            dr, dc = dr - 2, dc - 2
+            assert length == pytest.approx(math.hypot(dr, dc))
+            need = sorted({divmod(int(x) + 2 * stride + 2, stride) for x in (a, b)})
+            need = sorted((r - 2, c - 2) for r, c in need if (r - 2, c - 2) != (0, 0))
+            assert need == rules[(dr, dc)]
+    with pytest.raises(ValueError, match='8 or 16'):
+        move_table(4, stride)
+
+
+def test_threads_in_parallel_get_the_same_answers():
+    """The kernels release the GIL and share no state: parallel calls equal serial ones."""
+    from concurrent.futures import ThreadPoolExecutor
+    from aaco_planner.core.field import cost_to_go
+    cases = []
+    for seed in range(8):
+        rng = np.random.default_rng(500 + seed)
+        blocked = rng.random((120, 90)) < 0.3
+        blocked[0, 0] = blocked[119, 89] = False
+        cases.append((blocked, 8 if seed % 2 else 16))
+
+    def run(case):
+        blocked, connectivity = case
+        try:
+            cells, cost = astar(blocked, (0, 0), (119, 89), connectivity=connectivity)
+        except NoPathError:
+            cells, cost = None, math.inf
+        return cells, cost, cost_to_go(blocked, (119, 89))
+
+    serial = [run(case) for case in cases]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        parallel = list(pool.map(run, cases))
+    for (cells_a, cost_a, field_a), (cells_b, cost_b, field_b) in zip(serial, parallel):
+        assert cost_a == cost_b and np.array_equal(field_a, field_b)
+        assert (cells_a is None and cells_b is None) or np.array_equal(cells_a, cells_b)
+    assert any(math.isfinite(cost) for _, cost, _ in serial)

@@ -15,8 +15,9 @@ admissible and consistent because every step costs at least its length, so
 the returned path is optimal.
 
 The search is one numba kernel (:func:`_astar_kernel`) over a flat padded grid
-with a binary heap of flat arrays; it releases the GIL and reads a stop flag
-(:class:`.stop.StopSignal`) every 1024 expansions.
+with an open set of flat arrays (a ring of f-buckets, the lowest one a binary
+heap); it releases the GIL and reads a stop flag (:class:`.stop.StopSignal`)
+every 1024 expansions.
 """
 
 from __future__ import annotations
@@ -29,19 +30,23 @@ from numpy.typing import NDArray
 
 from .errors import NoPathError, PlanningCancelledError, PlanningTimeoutError
 from .jit import kernel, register_warm_up
-from .moves import CONNECTIVITIES, move_table, NEIGHBOUR_OFFSETS, path_length, SQRT2, SQRT5
-from .moves import STEP_COSTS
+from .moves import CONNECTIVITIES, KNIGHT_OFFSETS, move_table, NEIGHBOUR_OFFSETS, path_length
+from .moves import SQRT2, SQRT5, STEP_COSTS
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
 __all__ = ['astar', 'path_length', 'CONNECTIVITIES', 'NEIGHBOUR_OFFSETS', 'STEP_COSTS']
 
 #: Kernel status codes (1 and 2 are the stop flag's values).
-_FOUND, _NO_PATH = 0, 3
+_FOUND, _NO_PATH, _GROW = 0, 3, 4
+#: Values of the kernel's cell array.
+_BLOCKED, _OPEN, _CLOSED = 0, 1, 2
 #: Expansions between two reads of the stop flag (a power of two, minus one).
 _POLL_MASK = 1023
+#: Buckets of the open set per unit of f.
+_BUCKETS_PER_UNIT = 8.0
 
 
-@kernel
+@kernel(inline='always')
 def _sift_up(heap_f, heap_h, heap_node, i):
     """Move heap entry ``i`` up to its place; order by f, then by h (nearer the goal first)."""
     f, h, node = heap_f[i], heap_h[i], heap_node[i]
@@ -55,7 +60,7 @@ def _sift_up(heap_f, heap_h, heap_node, i):
     heap_f[i], heap_h[i], heap_node[i] = f, h, node
 
 
-@kernel
+@kernel(inline='always')
 def _sift_down(heap_f, heap_h, heap_node, size):
     """Move the root entry down to its place in a heap of ``size`` entries."""
     i = 0
@@ -76,11 +81,10 @@ def _sift_down(heap_f, heap_h, heap_node, size):
     heap_f[i], heap_h[i], heap_node[i] = f, h, node
 
 
-@kernel
-def _heuristic(node, goal_row, goal_col, stride, knight):
-    """Obstacle-free distance from flat ``node`` to the goal over 8 (or 16) moves [cells]."""
-    dr = abs(node // stride - goal_row)
-    dc = abs(node % stride - goal_col)
+@kernel(inline='always')
+def _heuristic(d_row, d_col, knight):
+    """Obstacle-free distance over 8 (or 16) moves for an offset of the goal [cells]."""
+    dr, dc = abs(d_row), abs(d_col)
     lo, hi = (dr, dc) if dr < dc else (dc, dr)
     if not knight:
         return hi + (SQRT2 - 1.0) * lo
@@ -91,55 +95,78 @@ def _heuristic(node, goal_row, goal_col, stride, knight):
 
 
 @kernel
-def _astar_kernel(free, cost, cost_weight, start, goal, stride,
-                  offsets, lengths, cross_a, cross_b, flag):
+def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
+               offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
+               g, parent, heap_f, heap_h, heap_node,
+               head, entry_node, entry_g, entry_h, entry_next, state):
     """
-    Search the flat padded grid ``free`` from ``start`` to ``goal``.
+    Run A* on the open set in ``state`` until it ends or an array is full.
 
-    Returns ``(status, flat_cells, cost, expansions)``: status 0 found, 1
-    cancelled, 2 out of time, 3 no path; ``flat_cells`` from start to goal,
-    knight moves rasterised to 8-connected steps.
+    ``state = [heap size, expansions, bucket, live entries, entries used,
+    first recycled entry]``.  Returns the status: found, no path, stopped
+    (the flag's value) or :data:`_GROW` (the caller grows the heap and the
+    entry pool and calls again).  No array is reallocated in here: that keeps
+    LLVM's hands free for the loop (a reallocation inside it made the loop
+    about 4x slower).
     """
-    n_cells = free.size
     n_moves = offsets.size
     knight = n_moves > 8
     weighted = cost_weight > 0.0
-    g = np.full(n_cells, np.inf)
-    parent = np.full(n_cells, -1, dtype=np.int32)
-    closed = np.zeros(n_cells, dtype=np.bool_)
     goal_row, goal_col = goal // stride, goal % stride
-    capacity = 4096
-    heap_f = np.empty(capacity)
-    heap_h = np.empty(capacity)
-    heap_node = np.empty(capacity, dtype=np.int32)
-    h0 = _heuristic(start, goal_row, goal_col, stride, knight)
-    heap_f[0], heap_h[0], heap_node[0] = h0, h0, start
-    size = 1
-    g[start] = 0.0
-    expansions = 0
+    ring_mask = head.size - 1
+    heap_capacity = heap_f.size
+    pool_capacity = entry_node.size
+    size, expansions, bucket = state[0], state[1], state[2]
+    live, used, free_entry = state[3], state[4], state[5]
     status = _NO_PATH
-    while size > 0:
-        cur = heap_node[0]
+    while True:
+        if size + n_moves > heap_capacity or used + n_moves > pool_capacity:
+            status = _GROW
+            break
+        slot = bucket & ring_mask
+        e = head[slot]
+        if e != -1:
+            # Entries of the bucket just reached join the heap, all before any pop.
+            head[slot] = entry_next[e]
+            node = entry_node[e]
+            if cells[node] != _CLOSED and entry_g[e] == g[node]:  # else a stale entry
+                heap_f[size] = np.floor((entry_g[e] + entry_h[e]) * key_scale + 0.5)
+                heap_h[size] = entry_h[e]
+                heap_node[size] = node
+                _sift_up(heap_f, heap_h, heap_node, size)
+                size += 1
+            entry_next[e] = free_entry
+            free_entry = e
+            live -= 1
+            continue
+        if size == 0:
+            if live == 0:
+                break
+            bucket += 1
+            continue
+        cur = np.int64(heap_node[0])
         size -= 1
         if size > 0:
             heap_f[0], heap_h[0], heap_node[0] = heap_f[size], heap_h[size], heap_node[size]
             _sift_down(heap_f, heap_h, heap_node, size)
-        if closed[cur]:
+        if cells[cur] == _CLOSED:
             continue  # a stale entry of a cell closed already
         if cur == goal:
             status = _FOUND
             break
         if (expansions & _POLL_MASK) == 0 and flag[0] != 0:
-            status = flag[0]
+            status = np.int64(flag[0])
             break
-        closed[cur] = True
+        cells[cur] = _CLOSED
         expansions += 1
         g_cur = g[cur]
         cost_cur = cost[cur] if weighted else 0.0
+        d_row = cur // stride - goal_row
+        d_col = cur % stride - goal_col
         for m in range(n_moves):
             nxt = cur + offsets[m]
-            if closed[nxt] or not free[nxt] or not free[cur + cross_a[m]] \
-                    or not free[cur + cross_b[m]]:
+            if cells[nxt] != _OPEN or cells[cur + cross_a[m]] == _BLOCKED \
+                    or cells[cur + cross_b[m]] == _BLOCKED:
                 continue
             step = lengths[m]
             if weighted:
@@ -148,19 +175,105 @@ def _astar_kernel(free, cost, cost_weight, start, goal, stride,
             if g_new < g[nxt]:
                 g[nxt] = g_new
                 parent[nxt] = cur
-                h = _heuristic(nxt, goal_row, goal_col, stride, knight)
-                if size == capacity:
-                    capacity *= 2
-                    grown_f = np.empty(capacity)
-                    grown_h = np.empty(capacity)
-                    grown_node = np.empty(capacity, dtype=np.int32)
-                    grown_f[:size] = heap_f[:size]
-                    grown_h[:size] = heap_h[:size]
-                    grown_node[:size] = heap_node[:size]
-                    heap_f, heap_h, heap_node = grown_f, grown_h, grown_node
-                heap_f[size], heap_h[size], heap_node[size] = g_new + h, h, nxt
-                _sift_up(heap_f, heap_h, heap_node, size)
-                size += 1
+                h = _heuristic(d_row + move_rows[m], d_col + move_cols[m], knight)
+                f = g_new + h
+                b = np.int64(f * _BUCKETS_PER_UNIT)
+                if b <= bucket:
+                    heap_f[size] = np.floor(f * key_scale + 0.5)
+                    heap_h[size] = h
+                    heap_node[size] = nxt
+                    _sift_up(heap_f, heap_h, heap_node, size)
+                    size += 1
+                    continue
+                if free_entry != -1:
+                    e = free_entry
+                    free_entry = entry_next[e]
+                else:
+                    e = used
+                    used += 1
+                slot = b & ring_mask
+                entry_node[e], entry_g[e], entry_h[e] = nxt, g_new, h
+                entry_next[e] = head[slot]
+                head[slot] = e
+                live += 1
+    state[0], state[1], state[2] = size, expansions, bucket
+    state[3], state[4], state[5] = live, used, free_entry
+    return status
+
+
+@kernel
+def _grown(values, size):
+    """Return a copy of ``values[:size]`` in an array twice as long."""
+    grown = np.empty(2 * values.size, dtype=values.dtype)
+    grown[:size] = values[:size]
+    return grown
+
+
+@kernel
+def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
+                  offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag):
+    """
+    Search the flat padded grid ``cells`` from ``start`` to ``goal``.
+
+    ``cells`` is uint8, 0 blocked and 1 free; the search marks closed cells 2
+    in it (one byte array for both, so fewer cache lines per expansion).
+
+    Returns ``(status, flat_cells, cost, expansions)``: status 0 found, 1
+    cancelled, 2 out of time, 3 no path; ``flat_cells`` from start to goal,
+    knight moves rasterised to 8-connected steps.
+
+    The open set is a ring of buckets 1/8 unit of f wide.  Only the lowest
+    bucket is a binary heap, so cells leave in exactly the order of one big
+    heap while the heap stays small enough for the cache; later buckets are
+    linked lists of ``(cell, g, h)`` entries from one recycled pool, and an
+    entry whose g is no longer the cell's is dropped when its bucket comes
+    up.  The heap orders by ``round(f * key_scale)``, then by h (nearer the
+    goal first).  The rounding matters: sums of the same steps in another
+    order differ in the last bits, and without it that noise, not h, would
+    break the ties of f, and A* would open every cell of an open room.
+    """
+    n_cells = cells.size
+    knight = offsets.size > 8
+    g = np.full(n_cells, np.inf)
+    parent = np.full(n_cells, -1, dtype=np.int32)
+    heap_f = np.empty(1 << 12)
+    heap_h = np.empty(1 << 12)
+    heap_node = np.empty(1 << 12, dtype=np.int32)
+    # f grows by less than two steps per expansion (the heuristic is a metric over
+    # the moves), so a ring of this many buckets never wraps onto a live one.
+    # Narrow buckets keep the heap small (1/8 was about 2x faster than 1 on the
+    # Nav2 warehouse; noisy).
+    max_step = lengths.max() * (1.0 + cost_weight)
+    n_buckets = 4
+    while n_buckets < (2.0 * max_step + 1.0) * _BUCKETS_PER_UNIT + 2.0:
+        n_buckets *= 2
+    head = np.full(n_buckets, -1, dtype=np.int32)
+    entry_node = np.empty(1 << 12, dtype=np.int32)
+    entry_g = np.empty(1 << 12)
+    entry_h = np.empty(1 << 12)
+    entry_next = np.empty(1 << 12, dtype=np.int32)
+    goal_row, goal_col = goal // stride, goal % stride
+    h0 = _heuristic(start // stride - goal_row, start % stride - goal_col, knight)
+    heap_f[0], heap_h[0], heap_node[0] = np.floor(h0 * key_scale + 0.5), h0, start
+    g[start] = 0.0
+    state = np.array([1, 0, np.int64(h0 * _BUCKETS_PER_UNIT), 0, 0, -1], dtype=np.int64)
+    while True:
+        status = _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
+                            offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
+                            g, parent, heap_f, heap_h, heap_node,
+                            head, entry_node, entry_g, entry_h, entry_next, state)
+        if status != _GROW:
+            break
+        if state[0] + offsets.size > heap_f.size:
+            heap_f = _grown(heap_f, state[0])
+            heap_h = _grown(heap_h, state[0])
+            heap_node = _grown(heap_node, state[0])
+        if state[4] + offsets.size > entry_node.size:
+            entry_node = _grown(entry_node, state[4])
+            entry_g = _grown(entry_g, state[4])
+            entry_h = _grown(entry_h, state[4])
+            entry_next = _grown(entry_next, state[4])
+    expansions = state[1]
     if status != _FOUND:
         return status, np.empty(0, dtype=np.int64), np.inf, expansions
     n_nodes = 1
@@ -177,15 +290,15 @@ def _astar_kernel(free, cost, cost_weight, start, goal, stride,
         prev = np.int64(parent[node])
         if knight:
             diff = node - prev
-            for m in range(8, n_moves):
+            for m in range(8, offsets.size):
                 if offsets[m] == diff:
                     a, b = cross_a[m], cross_b[m]
                     # A straight and a diagonal step where the diagonal's other side
                     # cell is free too, else three straight steps through both.
-                    if free[node - (b - a)]:
+                    if cells[node - (b - a)] != _BLOCKED:
                         chain[k] = prev + a
                         k += 1
-                    elif free[prev + (b - a)]:
+                    elif cells[prev + (b - a)] != _BLOCKED:
                         chain[k] = prev + b
                         k += 1
                     else:
@@ -262,13 +375,14 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     stop : StopSignal, optional
         Its flag is read every 1024 expansions; the caller runs it (``with``).
     cell_cost : ndarray of float, shape (H, W), optional
-        A cost per cell in [0, 1); a step of length L from a to b costs
-        ``L * (1 + cost_weight * (cell_cost[a] + cell_cost[b]) / 2)``.
+        A cost per cell in [0, 1) (used as float32); a step of length L from
+        a to b costs ``L * (1 + cost_weight * (cell_cost[a] + cell_cost[b]) / 2)``.
     cost_weight : float
         Weight of ``cell_cost`` (>= 0; 0 gives the length-only search).
     should_stop : callable, optional
         Kept for older callers: wrapped with ``deadline`` in a
-        :class:`StopSignal` when ``stop`` is not given.
+        :class:`StopSignal` (watched for the length of the call) when
+        ``stop`` is not given; ignored when it is.
     deadline : float, optional
         A ``time.perf_counter()`` value after which the search gives up; as
         ``should_stop``.
@@ -313,20 +427,24 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     height, width = blocked.shape
     pad = 1 if connectivity == 8 else 2  # knight moves reach two cells out
     stride = width + 2 * pad
-    free = np.zeros((height + 2 * pad, stride), dtype=bool)
-    free[pad:pad + height, pad:pad + width] = ~blocked
+    padded = np.zeros((height + 2 * pad, stride), dtype=np.uint8)  # 1 free, 0 blocked
+    padded[pad:pad + height, pad:pad + width] = ~blocked
     cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, pad)
     offsets, lengths, cross_a, cross_b = move_table(connectivity, stride)
+    moves = np.concatenate([NEIGHBOUR_OFFSETS, KNIGHT_OFFSETS])[:len(offsets)]
     s = (int(start[0]) + pad) * stride + int(start[1]) + pad
     t = (int(goal[0]) + pad) * stride + int(goal[1]) + pad
+    # Rounding f to (H + W) / 2**36: far above the noise of summing a few thousand
+    # steps, far below the gap between two different sums of 1 and sqrt(2).
+    key_scale = 2.0 ** 36 / (height + width)
     context, signal = _stop_context(stop, should_stop, deadline)
     with context:
         if signal is not None:
             signal.poll()
         flag = signal.flag if signal is not None else np.zeros(1, dtype=np.int8)
         status, flat, total, expansions = _astar_kernel(
-            free.ravel(), cost, weight, np.int64(s), np.int64(t), np.int64(stride),
-            offsets, lengths, cross_a, cross_b, flag)
+            padded.ravel(), cost, weight, np.int64(s), np.int64(t), np.int64(stride), key_scale,
+            offsets, lengths, cross_a, cross_b, moves[:, 0].copy(), moves[:, 1].copy(), flag)
     _raise_stopped(status, 'A*', f'{expansions} expansions')
     if status != _FOUND:
         raise NoPathError(f'no {connectivity}-connected path from {tuple(start)} to '

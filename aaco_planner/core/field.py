@@ -26,64 +26,57 @@ from .stop import StopSignal
 
 __all__ = ['cost_to_go', 'descend']
 
-_NO_PATH = 3
+_NO_PATH, _GROW = 3, 4
+#: Values of the field kernel's cell array.
+_BLOCKED, _FREE, _NODE, _DONE = 0, 1, 2, 3
 #: Cells between two reads of the stop flag (a power of two, minus one).
 _POLL_MASK = 1023
 
 
 @kernel
-def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_a, cross_b,
-                  flag):
+def _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b, flag,
+               dist, head, entry_node, entry_next, state):
     """
-    Dijkstra from flat ``goal`` over the padded flat grid; return ``(status, dist)``.
+    Settle cells until the queue is empty, the flag is up or the entry pool is full.
 
-    ``nodes`` are the cells the search may use, ``free`` the cells the corner
-    rule looks at.  Status 0 done, 1 cancelled, 2 out of time.
+    ``state = [bucket, live entries, entries used, first recycled entry,
+    settled cells]`` carries the queue between calls.  Returns 0 done, the
+    flag's value, or :data:`_GROW` (the caller grows the pool and calls
+    again); no array is reallocated in here, which keeps the loop fast.
     """
-    n_cells = nodes.size
     n_moves = offsets.size
     weighted = cost_weight > 0.0
-    dist = np.full(n_cells, np.inf)
-    done = np.zeros(n_cells, dtype=np.bool_)
-    # A step costs in [1, max_step); a cell settled from bucket k lands in
-    # k + 1 ... k + 1 + int(max_step), so this many buckets never wrap onto live ones.
-    max_step = lengths.max() * (1.0 + cost_weight)
-    n_buckets = int(max_step) + 3
-    head = np.full(n_buckets, -1, dtype=np.int32)
-    capacity = 1 << 14
-    entry_node = np.empty(capacity, dtype=np.int32)
-    entry_next = np.empty(capacity, dtype=np.int32)
-    free_entry = -1  # recycled entries, so the pool stays the size of the frontier
-    used = 1
-    live = 1
-    entry_node[0], entry_next[0] = goal, -1
-    head[0] = 0
-    dist[goal] = 0.0
-    bucket = 0
-    settled = 0
+    ring_mask = head.size - 1
+    capacity = entry_node.size
+    bucket, live, used, free_entry, settled = state[0], state[1], state[2], state[3], state[4]
+    status = 0
     while live > 0:
-        slot = bucket % n_buckets
+        if free_entry == -1 and used + n_moves > capacity:
+            status = _GROW
+            break
+        slot = bucket & ring_mask
         e = head[slot]
         if e == -1:
             bucket += 1
             continue
-        head[slot] = entry_next[e]
         cur = np.int64(entry_node[e])
+        if cells[cur] != _DONE and (settled & _POLL_MASK) == 0 and flag[0] != 0:
+            status = np.int64(flag[0])
+            break
+        head[slot] = entry_next[e]
         entry_next[e] = free_entry
         free_entry = e
         live -= 1
-        if done[cur]:
+        if cells[cur] == _DONE:
             continue  # settled from an earlier entry
-        if (settled & _POLL_MASK) == 0 and flag[0] != 0:
-            return np.int64(flag[0]), dist
-        done[cur] = True
+        cells[cur] = _DONE
         settled += 1
         d_cur = dist[cur]
         cost_cur = cost[cur] if weighted else 0.0
         for m in range(n_moves):
             nxt = cur + offsets[m]
-            if done[nxt] or not nodes[nxt] or not free[cur + cross_a[m]] \
-                    or not free[cur + cross_b[m]]:
+            if cells[nxt] != _NODE or cells[cur + cross_a[m]] == _BLOCKED \
+                    or cells[cur + cross_b[m]] == _BLOCKED:
                 continue
             step = lengths[m]
             if weighted:
@@ -95,21 +88,57 @@ def _field_kernel(nodes, free, cost, cost_weight, goal, offsets, lengths, cross_
                     e = free_entry
                     free_entry = entry_next[e]
                 else:
-                    if used == capacity:
-                        capacity *= 2
-                        grown_node = np.empty(capacity, dtype=np.int32)
-                        grown_next = np.empty(capacity, dtype=np.int32)
-                        grown_node[:used] = entry_node[:used]
-                        grown_next[:used] = entry_next[:used]
-                        entry_node, entry_next = grown_node, grown_next
                     e = used
                     used += 1
-                slot = int(d_new) % n_buckets
+                slot = np.int64(d_new) & ring_mask
                 entry_node[e] = nxt
                 entry_next[e] = head[slot]
                 head[slot] = e
                 live += 1
-    return np.int64(0), dist
+    state[0], state[1], state[2], state[3], state[4] = bucket, live, used, free_entry, settled
+    return status
+
+
+@kernel
+def _field_kernel(cells, cost, cost_weight, goal, offsets, lengths, cross_a, cross_b, flag):
+    """
+    Dijkstra from flat ``goal`` over the padded flat grid; return ``(status, dist)``.
+
+    ``cells`` (uint8) holds 0 for blocked, 1 for free cells the search may not
+    use (outside the node mask; the corner rule still sees them as free), 2
+    for the cells it may use; it marks settled cells 3.  Status 0 done, 1
+    cancelled, 2 out of time.  The queue is a
+    ring of linked lists of entries from one pool; popped entries are
+    recycled, so the pool stays about the size of the frontier.
+    """
+    n_cells = cells.size
+    dist = np.full(n_cells, np.inf)
+    # A step costs in [1, max_step); a cell settled from bucket k lands in
+    # k + 1 ... k + 1 + int(max_step), so this many buckets never wrap onto live ones.
+    max_step = lengths.max() * (1.0 + cost_weight)
+    n_buckets = 4
+    while n_buckets < max_step + 3.0:
+        n_buckets *= 2  # a power of two: the slot is a mask, not a division
+    head = np.full(n_buckets, -1, dtype=np.int32)
+    capacity = 1 << 14
+    entry_node = np.empty(capacity, dtype=np.int32)
+    entry_next = np.empty(capacity, dtype=np.int32)
+    entry_node[0], entry_next[0] = goal, -1
+    head[0] = 0
+    dist[goal] = 0.0
+    state = np.array([0, 1, 1, -1, 0], dtype=np.int64)
+    while True:
+        status = _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b,
+                            flag, dist, head, entry_node, entry_next, state)
+        if status != _GROW:
+            return np.int64(status), dist
+        used = state[2]
+        capacity *= 2
+        grown_node = np.empty(capacity, dtype=np.int32)
+        grown_next = np.empty(capacity, dtype=np.int32)
+        grown_node[:used] = entry_node[:used]
+        grown_next[:used] = entry_next[:used]
+        entry_node, entry_next = grown_node, grown_next
 
 
 def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
@@ -174,16 +203,16 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
         raise NoPathError(f'goal {tuple(goal)} is outside the grid, blocked or outside '
                           'the node mask')
     stride = width + 2
-    padded_nodes = np.zeros((height + 2, stride), dtype=bool)
-    padded_nodes[1:-1, 1:-1] = nodes
-    padded_free = np.zeros((height + 2, stride), dtype=bool)
-    padded_free[1:-1, 1:-1] = ~blocked
+    padded = np.zeros((height + 2, stride), dtype=np.uint8)
+    inner = padded[1:-1, 1:-1]
+    inner[...] = ~blocked   # _FREE
+    inner += nodes          # _NODE where the search may go
     cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, 1)
     offsets, lengths, cross_a, cross_b = move_table(8, stride)
     if stop is not None:
         stop.poll()
     flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
-    status, dist = _field_kernel(padded_nodes.ravel(), padded_free.ravel(), cost, weight,
+    status, dist = _field_kernel(padded.ravel(), cost, weight,
                                  np.int64((row + 1) * stride + col + 1),
                                  offsets, lengths, cross_a, cross_b, flag)
     _raise_stopped(int(status), 'the cost-to-go field')
