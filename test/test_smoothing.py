@@ -11,7 +11,7 @@ from aaco_planner.core.astar import astar, path_length
 from aaco_planner.core.errors import NoPathError
 from aaco_planner.core.line_of_sight import (segment_is_clear, segments_clear,
                                              segments_clear_sampled)
-from aaco_planner.core.smoothing import MATRIX_MAX_POINTS, path_is_clear, smooth_path, smooth_paths
+from aaco_planner.core.smoothing import path_is_clear, smooth_path, smooth_paths
 
 
 def random_walk(blocked: np.ndarray, rng, steps: int) -> np.ndarray:
@@ -230,7 +230,7 @@ def test_long_path_uses_batched_greedy():
     rng = np.random.default_rng(3)
     blocked = rng.random((60, 60)) < 0.12
     path = random_walk(blocked, rng, 600)
-    assert len(path) > MATRIX_MAX_POINTS
+    assert len(path) > 160
     out = smooth_path(blocked, path)
     assert np.array_equal(out, reference_greedy(blocked, path))
     opt = smooth_path(blocked, path, shortcut='optimal')   # falls back to greedy when long

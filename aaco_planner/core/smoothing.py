@@ -59,7 +59,11 @@ WORK_PER_TEST = 64
 _PREFILTER_STEP = 4.0
 # Largest half-size [cells] of the blocked square grown around a blocking cell:
 # a segment touching the square is blocked, so one witness refuses many segments.
-_WITNESS_MAX_HALF = 6
+_WITNESS_MAX_HALF = 8
+# Earlier paths each path is compared with for shared first or last points.
+_DONORS = 16
+# Points per block of the optimal search's candidate scan (see _shadowed).
+_BLOCK = 16
 # Relative slack of the cost-aware greedy comparison: a shortcut that weighs
 # the same as the raw sub-path it replaces, up to rounding, is taken.
 _WEIGHT_RTOL = 1e-12
@@ -142,8 +146,19 @@ def _weight(cell_cost, cost_weight, use_cost, work, r0, c0, r1, c1):
 
 @kernel
 def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
-            memo, work, stop_flag, keep):
-    """Greedy shortcuts of ``points[lo:hi]`` into ``keep``; return _DONE or _STOPPED."""
+            memo, work, stop_flag, keep, donors):
+    """
+    Greedy shortcuts of ``points[lo:hi]`` into ``keep``; return _DONE or _STOPPED.
+
+    Paths already smoothed greedy help (rows ``(lo, hi, last, first)`` of
+    ``donors``: the path, and how many last and first points it shares with
+    this one).  Greedy from an anchor depends only on the points after it:
+    once an anchor is a kept point of a donor among the shared last points,
+    the rest of the donor's chain is copied.  And an anchor among the shared
+    first points that the donor kept, whose next kept point lies among the
+    shared last points, jumps there: the points beyond are the donor's, all
+    refused (length-only; with costs the sub-paths replaced differ).
+    """
     n = hi - lo
     raw = np.zeros(n)      # raw[k]: weight of the raw path from point 0 to point k
     if use_cost:
@@ -155,9 +170,33 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
     keep[lo] = True
     i = 0
     while i < n - 1:
+        # A donor that kept this anchor among the shared first points: its next
+        # kept point f0 is in sight, every point it has beyond f0 is refused.
+        f0 = np.int64(-1)
+        d_lo = d_hi = last = first = np.int64(0)
+        for d in range(donors.shape[0]):
+            d_lo, d_hi, last, first = donors[d, 0], donors[d, 1], donors[d, 2], donors[d, 3]
+            twin = d_hi - (n - i)       # this anchor's place in the donor, counted from the end
+            if i >= n - last and keep[twin]:
+                keep[lo + i:hi] = keep[twin:d_hi]
+                return _DONE
+            if not use_cost and i < first and keep[d_lo + i] and d_lo + i + 1 < d_hi:
+                f0 = d_lo + i + 1
+                while not keep[f0]:
+                    f0 += 1
+                break
+        # The donor's step to its next point may have been taken by contract, untested.
+        f0_seen = f0 > d_lo + i + 1
         nxt = i + 1
         a = lo + i
         for j in range(n - 1, i + 1, -1):
+            if f0 >= 0 and (j >= n - last or j < first):
+                twin = d_hi - (n - j) if j >= n - last else d_lo + j
+                if twin > f0:
+                    continue
+                if twin == f0 and f0_seen:
+                    nxt = j
+                    break
             if stop_flag[0] != 0:
                 # What is smoothed so far, then the raw rest (in sight step by step).
                 keep[a:hi] = True
@@ -177,6 +216,27 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
         keep[lo + nxt] = True
         i = nxt
     return _DONE
+
+
+@kernel
+def _witnessed(witness, w, r0, c0, r1, c1):
+    # True when witness row w holds a blocked square the segment touches.
+    return witness[w, 0] == 1 and touches(r0, c0, r1, c1, witness[w, 1], witness[w, 2],
+                                          witness[w, 3])
+
+
+@kernel
+def _shadowed(boxes, block, r, c, witness, w):
+    # The segments from (r, c) to the box's four corners all touch the witness
+    # square: the set of points whose segment from (r, c) touches a convex set
+    # is convex, so every point of the box is refused.
+    if witness[w, 0] != 1:
+        return False
+    for row in (boxes[block, 0], boxes[block, 1]):
+        for col in (boxes[block, 2], boxes[block, 3]):
+            if not touches(r, c, row, col, witness[w, 1], witness[w, 2], witness[w, 3]):
+                return False
+    return True
 
 
 @kernel
@@ -201,25 +261,41 @@ def _heap_sift_down(keys, ids, start, size):
 
 @kernel
 def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
-             memo, work, work_cap, stop_flag, keep):
+             memo, work, work_cap, stop_flag, keep, best_all, parent_all, donor_lo, shared):
     """
     Lightest chain of mutually visible points of ``points[lo:hi]`` into ``keep``.
 
     Return _DONE, _CAPPED (``keep`` untouched) or _STOPPED (the best chain to
-    the last finished point, then the raw rest).
+    the last finished point, then the raw rest).  The programme up to point
+    ``j`` depends only on points ``0..j``: the first ``shared`` points, equal
+    to those of a path already done at ``donor_lo``, take its results.  The
+    results stay in ``best_all[lo:hi]`` and ``parent_all[lo:hi]``.
     """
     n = hi - lo
-    best = np.empty(n)
-    parent = np.zeros(n, dtype=np.int64)
+    best = best_all[lo:hi]
+    parent = parent_all[lo:hi]
     heap_keys = np.empty(n)
     heap_ids = np.empty(n, dtype=np.int64)
     # Row i: the last cell that blocked a segment from point i; row n: the last of all.
     witness = np.zeros((n + 1, 4), dtype=np.int64)
+    # Bounding box (rows, cols) of each block of _BLOCK consecutive points.
+    boxes = np.empty(((n + _BLOCK - 1) // _BLOCK, 4), dtype=np.int64)
+    for block in range(boxes.shape[0]):
+        first = lo + block * _BLOCK
+        last = min(first + _BLOCK, hi)
+        boxes[block, 0] = points[first:last, 0].min()
+        boxes[block, 1] = points[first:last, 0].max()
+        boxes[block, 2] = points[first:last, 1].min()
+        boxes[block, 3] = points[first:last, 1].max()
     best[0] = 0.0
+    parent[0] = 0
+    if shared > 1:
+        best[:shared] = best_all[donor_lo:donor_lo + shared]
+        parent[:shared] = parent_all[donor_lo:donor_lo + shared]
     spent = np.int64(0)
     done = n - 1        # last point whose best chain is final
     status = _DONE
-    for j in range(1, n):
+    for j in range(max(shared, 1), n):
         if stop_flag[0] != 0:
             done = j - 1
             status = _STOPPED
@@ -231,23 +307,36 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
                                           points[b - 1, 0], points[b - 1, 1], rb, cb)
         chosen = j - 1
         size = 0
-        for i in range(j - 1):
-            a = lo + i
-            bound = best[i] + np.hypot(float(points[a, 0] - rb), float(points[a, 1] - cb))
-            # Length-only, a tie with j - 1 goes to the earlier point (an argmin's choice).
-            if bound < incumbent or (not use_cost and bound == incumbent):
-                # Refused by a witness: invisible, no need to order it.
-                if not sampled and (
-                        (witness[i, 0] == 1 and touches(points[a, 0], points[a, 1], rb, cb,
-                                                        witness[i, 1], witness[i, 2],
-                                                        witness[i, 3]))
-                        or (witness[n, 0] == 1 and touches(points[a, 0], points[a, 1], rb, cb,
-                                                           witness[n, 1], witness[n, 2],
-                                                           witness[n, 3]))):
+        for block in range(0, (j - 1 + _BLOCK - 1) // _BLOCK):
+            i_lo = block * _BLOCK
+            i_hi = min(i_lo + _BLOCK, j - 1)
+            # A witness whose shadow (convex, seen from P_j) holds the block's whole
+            # box refuses all of its points at once.
+            if not sampled and (_shadowed(boxes, block, rb, cb, witness, n)
+                                or _shadowed(boxes, block, rb, cb, witness, i_lo)
+                                or _shadowed(boxes, block, rb, cb, witness, i_hi - 1)):
+                continue
+            for i in range(i_lo, i_hi):
+                a = lo + i
+                # Few candidates fail the bound, but those cost only a multiply.
+                gap = incumbent - best[i]
+                if gap < 0.0:
                     continue
-                heap_keys[size] = bound
-                heap_ids[size] = i
-                size += 1
+                d_row = float(points[a, 0] - rb)
+                d_col = float(points[a, 1] - cb)
+                if d_row * d_row + d_col * d_col > gap * gap * (1.0 + 1e-9) + 1e-9:
+                    continue
+                # Refused by a witness: invisible, no need to order it.
+                if not sampled and (_witnessed(witness, i, points[a, 0], points[a, 1], rb, cb)
+                                    or _witnessed(witness, n, points[a, 0], points[a, 1], rb,
+                                                  cb)):
+                    continue
+                bound = best[i] + np.hypot(d_row, d_col)
+                # Length-only, a tie with j - 1 goes to the earlier point (an argmin's).
+                if bound < incumbent or (not use_cost and bound == incumbent):
+                    heap_keys[size] = bound
+                    heap_ids[size] = i
+                    size += 1
         spent += j
         for start in range(size // 2 - 1, -1, -1):
             _heap_sift_down(heap_keys, heap_ids, start, size)
@@ -300,25 +389,73 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
 
 
 @kernel
+def _common_run(points, lo_a, hi_a, lo_b, hi_b, from_end):
+    # How many first (or last) points two paths share.
+    n = min(hi_a - lo_a, hi_b - lo_b)
+    for k in range(n):
+        a = hi_a - 1 - k if from_end else lo_a + k
+        b = hi_b - 1 - k if from_end else lo_b + k
+        if points[a, 0] != points[b, 0] or points[a, 1] != points[b, 1]:
+            return k
+    return n
+
+
+@kernel
 def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, points,
                 offsets, work_cap, stop_flag, memo, keep, fell_back):
-    """Smooth every path ``points[offsets[p]:offsets[p + 1]]``; mark kept points in ``keep``."""
+    """
+    Smooth every path ``points[offsets[p]:offsets[p + 1]]``; mark kept points in ``keep``.
+
+    Paths share work with up to _DONORS earlier ones: optimal takes the
+    programme over their longest common first points, greedy copies the chain
+    once it reaches a kept point in their common last points.
+    """
     use_cost = cost_weight > 0.0
     work = np.zeros(1, dtype=np.int64)
-    for p in range(offsets.shape[0] - 1):
+    count = offsets.shape[0] - 1
+    best_all = np.zeros(points.shape[0])
+    parent_all = np.zeros(points.shape[0], dtype=np.int64)
+    # 1: smoothed optimal, 2: smoothed greedy, to the end (not stopped).
+    finished = np.zeros(count, dtype=np.int8)
+    donors = np.zeros((_DONORS, 4), dtype=np.int64)
+    for p in range(count):
         lo = offsets[p]
         hi = offsets[p + 1]
         if hi - lo <= 2 or stop_flag[0] != 0:
             keep[lo:hi] = True
             continue
         if optimal:
+            shared = 0
+            donor_lo = lo
+            for q in range(max(0, p - _DONORS), p):
+                if finished[q] == 1:
+                    run = _common_run(points, lo, hi, offsets[q], offsets[q + 1], False)
+                    if run > shared:
+                        shared = run
+                        donor_lo = offsets[q]
             status = _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost,
-                              points, lo, hi, memo, work, work_cap, stop_flag, keep)
+                              points, lo, hi, memo, work, work_cap, stop_flag, keep, best_all,
+                              parent_all, donor_lo, shared)
+            if status == _DONE:
+                finished[p] = 1
             if status != _CAPPED:
                 continue
             fell_back[p] = True
-        _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
-                memo, work, stop_flag, keep)
+        used = 0
+        for q in range(max(0, p - _DONORS), p):
+            if finished[q] == 2:
+                last = _common_run(points, lo, hi, offsets[q], offsets[q + 1], True)
+                if last > 1:
+                    donors[used, 0] = offsets[q]
+                    donors[used, 1] = offsets[q + 1]
+                    donors[used, 2] = last
+                    donors[used, 3] = _common_run(points, lo, hi, offsets[q], offsets[q + 1],
+                                                  False)
+                    used += 1
+        status = _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points,
+                         lo, hi, memo, work, stop_flag, keep, donors[:used])
+        if status == _DONE:
+            finished[p] = 2
     return work[0]
 
 
