@@ -1,15 +1,25 @@
-"""Tests of aaco_planner.core.line_of_sight against an exact rational brute force."""
+"""
+Tests of aaco_planner.core.line_of_sight.
+
+Against an exact rational brute force, and against the numpy implementations
+the package used before its kernels were compiled (``oracle_los``).
+"""
 
 from __future__ import annotations
 
 from fractions import Fraction
 import itertools
+import math
 
+from hypothesis import given, settings, strategies as st
 import numpy as np
+import oracle_los
 import pytest
 
-from aaco_planner.core.line_of_sight import (segment_is_clear, segments_clear,
-                                             segments_clear_sampled, touched_cells)
+from aaco_planner.core.line_of_sight import (blocked_square, coarse_blocker, exact_blocker,
+                                             MIN_SAMPLE_STEP, segment_is_clear, segments_clear,
+                                             segments_clear_sampled, segments_cost, touched_cells,
+                                             touches)
 
 HALF = Fraction(1, 2)
 
@@ -277,3 +287,217 @@ def test_sampled_small_step_sees_a_wall():
         assert bool(segments_clear_sampled(blocked, [(0, 0)], [(0, 4)], step)[0])
     for step in (2.0, 0.5, 0.01):
         assert not bool(segments_clear_sampled(blocked, [(0, 0)], [(0, 4)], step)[0])
+
+
+# ---------------------------------------------------------------------------
+# The compiled tests agree with the numpy oracles
+
+
+def _oracle_case(rng, size_max=40, k=300):
+    height, width = (int(v) for v in rng.integers(1, size_max + 1, size=2))
+    blocked = rng.random((height, width)) < rng.random() * 0.4
+    # Endpoints a little outside the grid too: outside cells count as blocked.
+    starts = np.stack([rng.integers(-2, height + 2, k), rng.integers(-2, width + 2, k)], axis=1)
+    ends = np.stack([rng.integers(-2, height + 2, k), rng.integers(-2, width + 2, k)], axis=1)
+    return blocked, starts, ends
+
+
+@pytest.mark.parametrize('seed', range(40))
+def test_exact_equals_oracle(seed):
+    blocked, starts, ends = _oracle_case(np.random.default_rng(1000 + seed))
+    got = segments_clear(blocked, starts, ends)
+    want = oracle_los.segments_clear(blocked, starts, ends)
+    assert np.array_equal(got, want)
+
+
+@pytest.mark.parametrize('seed', range(40))
+@pytest.mark.parametrize('step', [0.5, 0.25, 1.0, 2.0, 0.37, MIN_SAMPLE_STEP])
+def test_sampled_equals_oracle(seed, step):
+    blocked, starts, ends = _oracle_case(np.random.default_rng(2000 + seed), k=100)
+    got = segments_clear_sampled(blocked, starts, ends, step)
+    assert np.array_equal(got, oracle_los.segments_clear_sampled(blocked, starts, ends, step))
+
+
+def test_oracles_agree_on_long_segments():
+    rng = np.random.default_rng(9)
+    blocked = rng.random((400, 500)) < 0.001
+    starts = np.stack([rng.integers(0, 400, 500), rng.integers(0, 500, 500)], axis=1)
+    ends = np.stack([rng.integers(0, 400, 500), rng.integers(0, 500, 500)], axis=1)
+    want = oracle_los.segments_clear(blocked, starts, ends)
+    assert 50 < want.sum() < 450                 # both verdicts, plenty of each
+    assert np.array_equal(segments_clear(blocked, starts, ends), want)
+    assert np.array_equal(segments_clear_sampled(blocked, starts, ends, 0.5),
+                          oracle_los.segments_clear_sampled(blocked, starts, ends, 0.5))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.data())
+def test_hypothesis_exact_and_sampled_equal_oracle(data):
+    height = data.draw(st.integers(1, 12))
+    width = data.draw(st.integers(1, 12))
+    cells = data.draw(st.lists(st.booleans(), min_size=height * width,
+                               max_size=height * width))
+    blocked = np.array(cells, dtype=bool).reshape(height, width)
+    point = st.tuples(st.integers(-1, height), st.integers(-1, width))
+    pairs = data.draw(st.lists(st.tuples(point, point), min_size=1, max_size=20))
+    starts = np.array([a for a, _ in pairs])
+    ends = np.array([b for _, b in pairs])
+    step = data.draw(st.sampled_from([0.5, 0.25, 1.0, 3.0]))
+    assert np.array_equal(segments_clear(blocked, starts, ends),
+                          oracle_los.segments_clear(blocked, starts, ends))
+    assert np.array_equal(segments_clear_sampled(blocked, starts, ends, step),
+                          oracle_los.segments_clear_sampled(blocked, starts, ends, step))
+    for a, b in pairs:
+        assert np.array_equal(touched_cells(a, b), oracle_los.touched_cells(a, b))
+
+
+def test_oracle_agrees_on_hand_worked_cases():
+    blocked = np.zeros((2, 2), dtype=bool)
+    blocked[0, 1] = blocked[1, 0] = True
+    for test in (segments_clear, oracle_los.segments_clear):
+        assert not test(blocked, [(0, 0)], [(1, 1)])[0]
+    for test in (segments_clear_sampled, oracle_los.segments_clear_sampled):
+        assert test(blocked, [(0, 0)], [(1, 1)], 0.5)[0]
+    assert touched_cells((0, 0), (1, 4)).tolist() == oracle_los.touched_cells(
+        (0, 0), (1, 4)).tolist() == [[0, 0], [0, 1], [0, 2], [1, 2], [1, 3], [1, 4]]
+
+
+# ---------------------------------------------------------------------------
+# The kernels' building blocks
+
+
+def test_exact_blocker_names_a_touched_blocked_cell():
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        blocked, starts, ends = _oracle_case(rng, size_max=15, k=1)
+        (r0, c0), (r1, c1) = starts[0].tolist(), ends[0].tolist()
+        found, row, col = exact_blocker(blocked, r0, c0, r1, c1)
+        assert found == (not brute_clear(blocked, (r0, c0), (r1, c1)))
+        if found:
+            assert (row, col) in brute_touched((r0, c0), (r1, c1))
+            inside = 0 <= row < blocked.shape[0] and 0 <= col < blocked.shape[1]
+            assert not inside or blocked[row, col]
+
+
+@pytest.mark.parametrize('half', [0, 1, 3])
+def test_touches_a_square_equals_touching_one_of_its_cells(half):
+    rng = np.random.default_rng(5 + half)
+    for _ in range(400):
+        a = tuple(int(v) for v in rng.integers(-8, 9, size=2))
+        b = tuple(int(v) for v in rng.integers(-8, 9, size=2))
+        row, col = (int(v) for v in rng.integers(-8, 9, size=2))
+        square = {(row + i, col + j) for i in range(-half, half + 1)
+                  for j in range(-half, half + 1)}
+        expected = bool(square & brute_touched(a, b))
+        assert touches(a[0], a[1], b[0], b[1], row, col, half) == expected, (a, b, row, col)
+        assert touches(b[0], b[1], a[0], a[1], row, col, half) == expected
+
+
+def test_coarse_blocker_hits_are_exact_hits():
+    rng = np.random.default_rng(6)
+    hits = 0
+    for _ in range(400):
+        blocked, starts, ends = _oracle_case(rng, size_max=30, k=1)
+        (r0, c0), (r1, c1) = starts[0].tolist(), ends[0].tolist()
+        found, row, col = coarse_blocker(blocked, r0, c0, r1, c1, 2.0)
+        if found:
+            hits += 1
+            assert (row, col) in brute_touched((r0, c0), (r1, c1))
+            assert not brute_clear(blocked, (r0, c0), (r1, c1))
+    assert hits > 50
+
+
+def test_blocked_square():
+    blocked = np.zeros((12, 12), dtype=bool)
+    blocked[2:9, 3:10] = True                       # 7 x 7 block centred on (5, 6)
+    assert blocked_square(blocked, 5, 6, 10) == 3
+    assert blocked_square(blocked, 5, 6, 2) == 2
+    assert blocked_square(blocked, 2, 3, 10) == 0
+    blocked[5, 9] = False
+    assert blocked_square(blocked, 5, 6, 10) == 2
+
+
+# ---------------------------------------------------------------------------
+# Cost integrals
+
+
+def _chord_fraction(a, b, cell) -> Fraction:
+    """The fraction of a-b inside the closed square of ``cell`` (Liang-Barsky, rationals)."""
+    t_lo, t_hi = Fraction(0), Fraction(1)
+    for axis in (0, 1):
+        p0 = Fraction(a[axis])
+        d = Fraction(b[axis]) - p0
+        lo, hi = cell[axis] - HALF, cell[axis] + HALF
+        if d == 0:
+            if not lo <= p0 <= hi:
+                return Fraction(0)
+            continue
+        t0, t1 = sorted(((lo - p0) / d, (hi - p0) / d))
+        t_lo, t_hi = max(t_lo, t0), min(t_hi, t1)
+        if t_lo >= t_hi:
+            return Fraction(0)
+    return t_hi - t_lo
+
+
+def brute_cost(cost, a, b) -> float:
+    length = math.hypot(b[0] - a[0], b[1] - a[1])
+    total = 0.0
+    for cell in brute_touched(a, b):
+        total += float(_chord_fraction(a, b, cell)) * length * float(cost[cell])
+    return total
+
+
+@pytest.mark.parametrize('seed', range(10))
+def test_segments_cost_equals_chord_brute_force(seed):
+    rng = np.random.default_rng(300 + seed)
+    height, width = (int(v) for v in rng.integers(1, 14, size=2))
+    cost = rng.random((height, width)).astype(np.float32)
+    starts = np.stack([rng.integers(0, height, 60), rng.integers(0, width, 60)], axis=1)
+    ends = np.stack([rng.integers(0, height, 60), rng.integers(0, width, 60)], axis=1)
+    got = segments_cost(cost, starts, ends)
+    assert got.dtype == np.float64 and got.shape == (60,)
+    for k in range(60):
+        a, b = tuple(starts[k].tolist()), tuple(ends[k].tolist())
+        assert got[k] == pytest.approx(brute_cost(cost, a, b), rel=1e-9, abs=1e-9), (a, b)
+
+
+def test_segments_cost_of_ones_is_the_length():
+    rng = np.random.default_rng(8)
+    ones = np.ones((50, 60), dtype=np.float32)
+    starts = rng.integers(0, 50, size=(200, 2)) % (50, 60)
+    ends = rng.integers(0, 60, size=(200, 2)) % (50, 60)
+    lengths = np.hypot(*(ends - starts).T.astype(float))
+    assert np.allclose(segments_cost(ones, starts, ends), lengths, rtol=1e-12, atol=1e-12)
+
+
+def test_segments_cost_hand_worked():
+    cost = np.zeros((3, 3), dtype=np.float32)
+    cost[0, 1] = cost[1, 0] = 0.5            # met only at corners by the main diagonal
+    assert segments_cost(cost, [(0, 0)], [(2, 2)])[0] == 0.0
+    cost[1, 1] = 0.25                        # crossed for a whole diagonal: sqrt(2)
+    assert segments_cost(cost, [(0, 0)], [(2, 2)])[0] == pytest.approx(0.25 * math.sqrt(2))
+    row = np.zeros((1, 4), dtype=np.float32)
+    row[0, 0] = 0.5
+    row[0, 3] = 0.75                         # half cells at either end
+    assert segments_cost(row, [(0, 0)], [(0, 3)])[0] == pytest.approx(0.25 + 0.375)
+    assert segments_cost(row, [(0, 2)], [(0, 2)])[0] == 0.0
+    assert math.isinf(segments_cost(row, [(0, 0)], [(0, 4)])[0])
+    assert segments_cost(row, np.zeros((0, 2), int), np.zeros((0, 2), int)).shape == (0,)
+
+
+def test_segments_cost_is_symmetric_and_additive_along_a_line():
+    rng = np.random.default_rng(12)
+    cost = rng.random((30, 30)).astype(np.float32)
+    for _ in range(100):
+        a = rng.integers(0, 10, size=2)
+        step = rng.integers(-3, 4, size=2)
+        b, c = a + 3 * step + 10, a + 6 * step + 10    # a + 10, b, c on one line
+        a = a + 10
+        ab, bc, ac = segments_cost(cost, [a, b, a], [b, c, c])
+        assert ac == pytest.approx(ab + bc, rel=1e-9, abs=1e-9)
+        assert segments_cost(cost, [c], [a])[0] == pytest.approx(ac, rel=1e-9, abs=1e-9)
+
+
+def test_mismatched_shapes_refused():
+    with pytest.raises(ValueError, match='shape'):
+        segments_clear(np.zeros((3, 3), bool), [(0, 0), (1, 1)], [(2, 2)])
