@@ -422,7 +422,7 @@ def test_blocked_square():
 
 
 def _chord_fraction(a, b, cell) -> Fraction:
-    """The fraction of a-b inside the closed square of ``cell`` (Liang-Barsky, rationals)."""
+    """Return the fraction of a-b inside the closed square of ``cell`` (Liang-Barsky)."""
     t_lo, t_hi = Fraction(0), Fraction(1)
     for axis in (0, 1):
         p0 = Fraction(a[axis])
