@@ -45,14 +45,19 @@ from .line_of_sight import (check_sample_step, coarse_blocker, exact_blocker, ke
                             touches)
 
 __all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OPTIMAL_WORK_CAP',
-           'WORK_PER_TEST']
+           'WORK_PER_POP', 'WORK_PER_TEST']
 
 #: Work units one path's optimal shortcutting may spend before it falls back to
-#: greedy: one per candidate pair scanned, :data:`WORK_PER_TEST` per
-#: line-of-sight test (or cost integral) actually run.  About 0.5 s of work.
-OPTIMAL_WORK_CAP = 100_000_000
+#: greedy: one per candidate pair scanned or heaped, :data:`WORK_PER_POP` per
+#: candidate taken off the heap, :data:`WORK_PER_TEST` per line-of-sight test
+#: (or cost integral) actually run.  Measured at 15-30 ns a unit on a busy
+#: 2-core machine, so 0.75-1.5 s; 1600-1800-point warehouse paths spend
+#: 3-6 million, a 12000-point random walk on a 90 x 90 map 80 million.
+OPTIMAL_WORK_CAP = 50_000_000
 #: Work units charged per line-of-sight test run.
 WORK_PER_TEST = 64
+#: Work units charged per candidate taken off the heap.
+WORK_PER_POP = 16
 # Sample spacing [cells] of the cheap rejection pass before the exact walk: a
 # sample in a blocked cell proves the segment touches it; inflated obstacles
 # are thicker than this.
@@ -337,7 +342,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
                     heap_keys[size] = bound
                     heap_ids[size] = i
                     size += 1
-        spent += j
+        spent += j + size
         for start in range(size // 2 - 1, -1, -1):
             _heap_sift_down(heap_keys, heap_ids, start, size)
         while size > 0:
@@ -366,7 +371,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
                 # Cheapest first and exact weights: the first visible one is optimal.
                 incumbent = bound
                 chosen = i
-            spent += (work[0] - before) * WORK_PER_TEST
+            spent += WORK_PER_POP + (work[0] - before) * WORK_PER_TEST
             if visible and not use_cost:
                 break
             if spent > work_cap:
