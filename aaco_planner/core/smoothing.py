@@ -266,7 +266,8 @@ def _heap_sift_down(keys, ids, start, size):
 
 @kernel
 def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
-             memo, work, work_cap, stop_flag, keep, best_all, parent_all, donor_lo, shared):
+             memo, work, work_cap, stop_flag, keep, best_all, parent_all, donor_lo, shared,
+             witness_all, twin_hi, shared_last):
     """
     Lightest chain of mutually visible points of ``points[lo:hi]`` into ``keep``.
 
@@ -274,7 +275,10 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
     the last finished point, then the raw rest).  The programme up to point
     ``j`` depends only on points ``0..j``: the first ``shared`` points, equal
     to those of a path already done at ``donor_lo``, take its results.  The
-    results stay in ``best_all[lo:hi]`` and ``parent_all[lo:hi]``.
+    results stay in ``best_all[lo:hi]`` and ``parent_all[lo:hi]``, the
+    witnesses in ``witness_all[lo:hi]``.  Witnesses are blocked squares, good
+    for any segment: the shared first points and the ``shared_last`` last
+    points (equal to those ending at ``twin_hi``) start with their twins'.
     """
     n = hi - lo
     best = best_all[lo:hi]
@@ -283,6 +287,10 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
     heap_ids = np.empty(n, dtype=np.int64)
     # Row i: the last cell that blocked a segment from point i; row n: the last of all.
     witness = np.zeros((n + 1, 4), dtype=np.int64)
+    if shared > 0:
+        witness[:shared] = witness_all[donor_lo:donor_lo + shared]
+    if shared_last > 0:
+        witness[n - shared_last:n] = witness_all[twin_hi - shared_last:twin_hi]
     # Bounding box (rows, cols) of each block of _BLOCK consecutive points.
     boxes = np.empty(((n + _BLOCK - 1) // _BLOCK, 4), dtype=np.int64)
     for block in range(boxes.shape[0]):
@@ -375,8 +383,9 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
             if visible and not use_cost:
                 break
             if spent > work_cap:
-                return _CAPPED
+                break
         if spent > work_cap:
+            witness_all[lo:hi] = witness[:n]
             return _CAPPED
         if status == _STOPPED:
             done = j - 1
@@ -390,6 +399,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
     while k != 0:
         k = parent[k]
         keep[lo + k] = True
+    witness_all[lo:hi] = witness[:n]
     return status
 
 
@@ -423,6 +433,8 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
     # 1: smoothed optimal, 2: smoothed greedy, to the end (not stopped).
     finished = np.zeros(count, dtype=np.int8)
     donors = np.zeros((_DONORS, 4), dtype=np.int64)
+    witness_all = np.zeros((points.shape[0], 4), dtype=np.int64)
+    has_witnesses = np.zeros(count, dtype=np.bool_)
     for p in range(count):
         lo = offsets[p]
         hi = offsets[p + 1]
@@ -430,17 +442,23 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
             keep[lo:hi] = True
             continue
         if optimal:
-            shared = 0
-            donor_lo = lo
+            shared = shared_last = 0
+            donor_lo = twin_hi = lo
             for q in range(max(0, p - _DONORS), p):
                 if finished[q] == 1:
                     run = _common_run(points, lo, hi, offsets[q], offsets[q + 1], False)
                     if run > shared:
                         shared = run
                         donor_lo = offsets[q]
+                if has_witnesses[q]:
+                    run = _common_run(points, lo, hi, offsets[q], offsets[q + 1], True)
+                    if run > shared_last:
+                        shared_last = run
+                        twin_hi = offsets[q + 1]
             status = _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost,
                               points, lo, hi, memo, work, work_cap, stop_flag, keep, best_all,
-                              parent_all, donor_lo, shared)
+                              parent_all, donor_lo, shared, witness_all, twin_hi, shared_last)
+            has_witnesses[p] = True
             if status == _DONE:
                 finished[p] = 1
             if status != _CAPPED:
