@@ -27,8 +27,19 @@ other by contract) are never tested.  A work cap (:data:`OPTIMAL_WORK_CAP`)
 bounds pathological paths; a path that hits it is smoothed greedy instead
 and reported (``return_fallback=True``).
 
-All paths of one call share a memo of line-of-sight verdicts keyed by the
-two cells, so candidate paths that share segments test them once.
+Most candidates are hidden behind obstacles, and refused without a walk:
+each refused segment leaves a *witness*, the largest blocked square (up to
+17 x 17 cells) around the blocked cell found, and any later segment touching
+a witness is blocked (one integer test).  What a point sees behind a convex
+square is convex, so a block of 16 consecutive candidates whose bounding box
+lies in a witness's shadow is refused at once.  Only then come a memo of
+verdicts, coarse-to-fine samples and the exact walk.
+
+Paths smoothed in one call share work, never results: line-of-sight
+verdicts (the memo, keyed by the two cells) and witnesses; optimal takes the
+programme over the first points a path shares with an earlier one; greedy
+follows an earlier path's chain where both share the first points and
+copies it once an anchor lies among the shared last points.
 """
 
 from __future__ import annotations
