@@ -86,10 +86,28 @@ _WEIGHT_RTOL = 1e-12
 
 # Kernel return codes per path.
 _DONE, _CAPPED, _STOPPED = 0, 1, 2
+# Typed constants for kernel arguments: a bare 0 or True would be typed as a
+# literal and compile the callee once more.
+_ZERO = np.int64(0)
+_ONE = np.int64(1)
 
 
 # ---------------------------------------------------------------------------
 # Kernels
+
+
+@kernel
+def _fill(keep, start, stop):
+    # Loops, not slice assignments: much less machine code to compile.
+    for k in range(start, stop):
+        keep[k] = True
+
+
+@kernel
+def _copy(dst, dst_start, src, src_start, count):
+    # Rows of 1-D or 2-D arrays; the ranges never overlap in place.
+    for k in range(count):
+        dst[dst_start + k] = src[src_start + k]
 
 
 @kernel
@@ -180,7 +198,7 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
     if use_cost:
         for k in range(1, n):
             a = lo + k - 1
-            raw[k] = raw[k - 1] + _weight(cell_cost, cost_weight, True, work, points[a, 0],
+            raw[k] = raw[k - 1] + _weight(cell_cost, cost_weight, use_cost, work, points[a, 0],
                                           points[a, 1], points[a + 1, 0], points[a + 1, 1])
     witness = np.zeros((2, 4), dtype=np.int64)
     keep[lo] = True
@@ -194,7 +212,7 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
             d_lo, d_hi, last, first = donors[d, 0], donors[d, 1], donors[d, 2], donors[d, 3]
             twin = d_hi - (n - i)       # this anchor's place in the donor, counted from the end
             if i >= n - last and keep[twin]:
-                keep[lo + i:hi] = keep[twin:d_hi]
+                _copy(keep, lo + i, keep, twin, d_hi - twin)
                 return _DONE
             if not use_cost and i < first and keep[d_lo + i] and d_lo + i + 1 < d_hi:
                 f0 = d_lo + i + 1
@@ -215,14 +233,14 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
                     break
             if stop_flag[0] != 0:
                 # What is smoothed so far, then the raw rest (in sight step by step).
-                keep[a:hi] = True
+                _fill(keep, a, hi)
                 return _STOPPED
             b = lo + j
-            if not _clear(blocked, sampled, step_cells, memo, work, witness, 0, 1, points[a, 0],
-                          points[a, 1], points[b, 0], points[b, 1]):
+            if not _clear(blocked, sampled, step_cells, memo, work, witness, _ZERO, _ONE,
+                          points[a, 0], points[a, 1], points[b, 0], points[b, 1]):
                 continue
             if use_cost:
-                w = _weight(cell_cost, cost_weight, True, work, points[a, 0], points[a, 1],
+                w = _weight(cell_cost, cost_weight, use_cost, work, points[a, 0], points[a, 1],
                             points[b, 0], points[b, 1])
                 replaced = raw[j] - raw[i]
                 if w > replaced + _WEIGHT_RTOL * (1.0 + replaced):
@@ -299,23 +317,26 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
     # Row i: the last cell that blocked a segment from point i; row n: the last of all.
     witness = np.zeros((n + 1, 4), dtype=np.int64)
     if shared > 0:
-        witness[:shared] = witness_all[donor_lo:donor_lo + shared]
+        _copy(witness, _ZERO, witness_all, donor_lo, shared)
     if shared_last > 0:
-        witness[n - shared_last:n] = witness_all[twin_hi - shared_last:twin_hi]
+        _copy(witness, n - shared_last, witness_all, twin_hi - shared_last, shared_last)
     # Bounding box (rows, cols) of each block of _BLOCK consecutive points.
     boxes = np.empty(((n + _BLOCK - 1) // _BLOCK, 4), dtype=np.int64)
     for block in range(boxes.shape[0]):
         first = lo + block * _BLOCK
         last = min(first + _BLOCK, hi)
-        boxes[block, 0] = points[first:last, 0].min()
-        boxes[block, 1] = points[first:last, 0].max()
-        boxes[block, 2] = points[first:last, 1].min()
-        boxes[block, 3] = points[first:last, 1].max()
+        boxes[block, 0] = boxes[block, 1] = points[first, 0]
+        boxes[block, 2] = boxes[block, 3] = points[first, 1]
+        for k in range(first + 1, last):
+            boxes[block, 0] = min(boxes[block, 0], points[k, 0])
+            boxes[block, 1] = max(boxes[block, 1], points[k, 0])
+            boxes[block, 2] = min(boxes[block, 2], points[k, 1])
+            boxes[block, 3] = max(boxes[block, 3], points[k, 1])
     best[0] = 0.0
     parent[0] = 0
     if shared > 1:
-        best[:shared] = best_all[donor_lo:donor_lo + shared]
-        parent[:shared] = parent_all[donor_lo:donor_lo + shared]
+        _copy(best_all, lo, best_all, donor_lo, shared)
+        _copy(parent_all, lo, parent_all, donor_lo, shared)
     spent = np.int64(0)
     done = n - 1        # last point whose best chain is final
     status = _DONE
@@ -363,7 +384,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
                     size += 1
         spent += j + size
         for start in range(size // 2 - 1, -1, -1):
-            _heap_sift_down(heap_keys, heap_ids, start, size)
+            _heap_sift_down(heap_keys, heap_ids, np.int64(start), size)
         while size > 0:
             bound = heap_keys[0]
             i = heap_ids[0]
@@ -375,13 +396,13 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
             size -= 1
             heap_keys[0] = heap_keys[size]
             heap_ids[0] = heap_ids[size]
-            _heap_sift_down(heap_keys, heap_ids, 0, size)
+            _heap_sift_down(heap_keys, heap_ids, _ZERO, size)
             before = work[0]
             a = lo + i
             visible = _clear(blocked, sampled, step_cells, memo, work, witness, i, n,
                              points[a, 0], points[a, 1], rb, cb)
             if visible and use_cost:
-                total = best[i] + _weight(cell_cost, cost_weight, True, work, points[a, 0],
+                total = best[i] + _weight(cell_cost, cost_weight, use_cost, work, points[a, 0],
                                           points[a, 1], rb, cb)
                 if total < incumbent:
                     incumbent = total
@@ -396,7 +417,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
             if spent > work_cap:
                 break
         if spent > work_cap:
-            witness_all[lo:hi] = witness[:n]
+            _copy(witness_all, lo, witness, _ZERO, n)
             return _CAPPED
         if status == _STOPPED:
             done = j - 1
@@ -404,13 +425,13 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
         best[j] = incumbent
         parent[j] = chosen
     if status == _STOPPED:
-        keep[lo + done:hi] = True
+        _fill(keep, lo + done, hi)
     k = done
     keep[lo + k] = True
     while k != 0:
         k = parent[k]
         keep[lo + k] = True
-    witness_all[lo:hi] = witness[:n]
+    _copy(witness_all, lo, witness, _ZERO, n)
     return status
 
 
@@ -450,19 +471,19 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
         lo = offsets[p]
         hi = offsets[p + 1]
         if hi - lo <= 2 or stop_flag[0] != 0:
-            keep[lo:hi] = True
+            _fill(keep, lo, hi)
             continue
         if optimal:
-            shared = shared_last = 0
+            shared = shared_last = _ZERO
             donor_lo = twin_hi = lo
             for q in range(max(0, p - _DONORS), p):
                 if finished[q] == 1:
-                    run = _common_run(points, lo, hi, offsets[q], offsets[q + 1], False)
+                    run = _common_run(points, lo, hi, offsets[q], offsets[q + 1], _ZERO)
                     if run > shared:
                         shared = run
                         donor_lo = offsets[q]
                 if has_witnesses[q]:
-                    run = _common_run(points, lo, hi, offsets[q], offsets[q + 1], True)
+                    run = _common_run(points, lo, hi, offsets[q], offsets[q + 1], _ONE)
                     if run > shared_last:
                         shared_last = run
                         twin_hi = offsets[q + 1]
@@ -478,13 +499,13 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
         used = 0
         for q in range(max(0, p - _DONORS), p):
             if finished[q] == 2:
-                last = _common_run(points, lo, hi, offsets[q], offsets[q + 1], True)
+                last = _common_run(points, lo, hi, offsets[q], offsets[q + 1], _ONE)
                 if last > 1:
                     donors[used, 0] = offsets[q]
                     donors[used, 1] = offsets[q + 1]
                     donors[used, 2] = last
                     donors[used, 3] = _common_run(points, lo, hi, offsets[q], offsets[q + 1],
-                                                  False)
+                                                  _ZERO)
                     used += 1
         status = _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points,
                          lo, hi, memo, work, stop_flag, keep, donors[:used])
