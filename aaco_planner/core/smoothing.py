@@ -27,8 +27,19 @@ other by contract) are never tested.  A work cap (:data:`OPTIMAL_WORK_CAP`)
 bounds pathological paths; a path that hits it is smoothed greedy instead
 and reported (``return_fallback=True``).
 
-All paths of one call share a memo of line-of-sight verdicts keyed by the
-two cells, so candidate paths that share segments test them once.
+Most candidates are hidden behind obstacles, and refused without a walk:
+each refused segment leaves a *witness*, the largest blocked square (up to
+17 x 17 cells) around the blocked cell found, and any later segment touching
+a witness is blocked (one integer test).  What a point sees behind a convex
+square is convex, so a block of 16 consecutive candidates whose bounding box
+lies in a witness's shadow is refused at once.  Only then come a memo of
+verdicts, coarse-to-fine samples and the exact walk.
+
+Paths smoothed in one call share work, never results: line-of-sight
+verdicts (the memo, keyed by the two cells) and witnesses; optimal takes the
+programme over the first points a path shares with an earlier one; greedy
+follows an earlier path's chain where both share the first points and
+copies it once an anchor lies among the shared last points.
 """
 
 from __future__ import annotations
@@ -45,31 +56,58 @@ from .line_of_sight import (check_sample_step, coarse_blocker, exact_blocker, ke
                             touches)
 
 __all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OPTIMAL_WORK_CAP',
-           'WORK_PER_TEST']
+           'WORK_PER_POP', 'WORK_PER_TEST']
 
 #: Work units one path's optimal shortcutting may spend before it falls back to
-#: greedy: one per candidate pair scanned, :data:`WORK_PER_TEST` per
-#: line-of-sight test (or cost integral) actually run.  About 0.5 s of work.
-OPTIMAL_WORK_CAP = 100_000_000
+#: greedy: one per candidate pair scanned or heaped, :data:`WORK_PER_POP` per
+#: candidate taken off the heap, :data:`WORK_PER_TEST` per line-of-sight test
+#: (or cost integral) actually run.  Measured at 15-30 ns a unit on a busy
+#: 2-core machine, so 0.75-1.5 s; 1600-1800-point warehouse paths spend
+#: 3-6 million, a 12000-point random walk on a 90 x 90 map 80 million.
+OPTIMAL_WORK_CAP = 50_000_000
 #: Work units charged per line-of-sight test run.
 WORK_PER_TEST = 64
+#: Work units charged per candidate taken off the heap.
+WORK_PER_POP = 16
 # Sample spacing [cells] of the cheap rejection pass before the exact walk: a
 # sample in a blocked cell proves the segment touches it; inflated obstacles
 # are thicker than this.
 _PREFILTER_STEP = 4.0
 # Largest half-size [cells] of the blocked square grown around a blocking cell:
 # a segment touching the square is blocked, so one witness refuses many segments.
-_WITNESS_MAX_HALF = 6
+_WITNESS_MAX_HALF = 8
+# Earlier paths each path is compared with for shared first or last points.
+_DONORS = 16
+# Points per block of the optimal search's candidate scan (see _shadowed).
+_BLOCK = 16
 # Relative slack of the cost-aware greedy comparison: a shortcut that weighs
 # the same as the raw sub-path it replaces, up to rounding, is taken.
 _WEIGHT_RTOL = 1e-12
 
 # Kernel return codes per path.
 _DONE, _CAPPED, _STOPPED = 0, 1, 2
+# Typed constants for kernel arguments: a bare 0 or True would be typed as a
+# literal and compile the callee once more.
+_ZERO = np.int64(0)
+_ONE = np.int64(1)
 
 
 # ---------------------------------------------------------------------------
 # Kernels
+
+
+@kernel
+def _fill(keep, start, stop):
+    # Loops, not slice assignments: much less machine code to compile.
+    for k in range(start, stop):
+        keep[k] = True
+
+
+@kernel
+def _copy(dst, dst_start, src, src_start, count):
+    # Rows of 1-D or 2-D arrays; the ranges never overlap in place.
+    for k in range(count):
+        dst[dst_start + k] = src[src_start + k]
 
 
 @kernel
@@ -142,32 +180,67 @@ def _weight(cell_cost, cost_weight, use_cost, work, r0, c0, r1, c1):
 
 @kernel
 def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
-            memo, work, stop_flag, keep):
-    """Greedy shortcuts of ``points[lo:hi]`` into ``keep``; return _DONE or _STOPPED."""
+            memo, work, stop_flag, keep, donors):
+    """
+    Greedy shortcuts of ``points[lo:hi]`` into ``keep``; return _DONE or _STOPPED.
+
+    Paths already smoothed greedy help (rows ``(lo, hi, last, first)`` of
+    ``donors``: the path, and how many last and first points it shares with
+    this one).  Greedy from an anchor depends only on the points after it:
+    once an anchor is a kept point of a donor among the shared last points,
+    the rest of the donor's chain is copied.  And an anchor among the shared
+    first points that the donor kept, whose next kept point lies among the
+    shared last points, jumps there: the points beyond are the donor's, all
+    refused (length-only; with costs the sub-paths replaced differ).
+    """
     n = hi - lo
     raw = np.zeros(n)      # raw[k]: weight of the raw path from point 0 to point k
     if use_cost:
         for k in range(1, n):
             a = lo + k - 1
-            raw[k] = raw[k - 1] + _weight(cell_cost, cost_weight, True, work, points[a, 0],
+            raw[k] = raw[k - 1] + _weight(cell_cost, cost_weight, use_cost, work, points[a, 0],
                                           points[a, 1], points[a + 1, 0], points[a + 1, 1])
     witness = np.zeros((2, 4), dtype=np.int64)
     keep[lo] = True
     i = 0
     while i < n - 1:
+        # A donor that kept this anchor among the shared first points: its next
+        # kept point f0 is in sight, every point it has beyond f0 is refused.
+        f0 = np.int64(-1)
+        d_lo = d_hi = last = first = np.int64(0)
+        for d in range(donors.shape[0]):
+            d_lo, d_hi, last, first = donors[d, 0], donors[d, 1], donors[d, 2], donors[d, 3]
+            twin = d_hi - (n - i)       # this anchor's place in the donor, counted from the end
+            if i >= n - last and keep[twin]:
+                _copy(keep, lo + i, keep, twin, d_hi - twin)
+                return _DONE
+            if not use_cost and i < first and keep[d_lo + i] and d_lo + i + 1 < d_hi:
+                f0 = d_lo + i + 1
+                while not keep[f0]:
+                    f0 += 1
+                break
+        # The donor's step to its next point may have been taken by contract, untested.
+        f0_seen = f0 > d_lo + i + 1
         nxt = i + 1
         a = lo + i
         for j in range(n - 1, i + 1, -1):
+            if f0 >= 0 and (j >= n - last or j < first):
+                twin = d_hi - (n - j) if j >= n - last else d_lo + j
+                if twin > f0:
+                    continue
+                if twin == f0 and f0_seen:
+                    nxt = j
+                    break
             if stop_flag[0] != 0:
                 # What is smoothed so far, then the raw rest (in sight step by step).
-                keep[a:hi] = True
+                _fill(keep, a, hi)
                 return _STOPPED
             b = lo + j
-            if not _clear(blocked, sampled, step_cells, memo, work, witness, 0, 1, points[a, 0],
-                          points[a, 1], points[b, 0], points[b, 1]):
+            if not _clear(blocked, sampled, step_cells, memo, work, witness, _ZERO, _ONE,
+                          points[a, 0], points[a, 1], points[b, 0], points[b, 1]):
                 continue
             if use_cost:
-                w = _weight(cell_cost, cost_weight, True, work, points[a, 0], points[a, 1],
+                w = _weight(cell_cost, cost_weight, use_cost, work, points[a, 0], points[a, 1],
                             points[b, 0], points[b, 1])
                 replaced = raw[j] - raw[i]
                 if w > replaced + _WEIGHT_RTOL * (1.0 + replaced):
@@ -177,6 +250,27 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
         keep[lo + nxt] = True
         i = nxt
     return _DONE
+
+
+@kernel
+def _witnessed(witness, w, r0, c0, r1, c1):
+    # True when witness row w holds a blocked square the segment touches.
+    return witness[w, 0] == 1 and touches(r0, c0, r1, c1, witness[w, 1], witness[w, 2],
+                                          witness[w, 3])
+
+
+@kernel
+def _shadowed(boxes, block, r, c, witness, w):
+    # The segments from (r, c) to the box's four corners all touch the witness
+    # square: the set of points whose segment from (r, c) touches a convex set
+    # is convex, so every point of the box is refused.
+    if witness[w, 0] != 1:
+        return False
+    for row in (boxes[block, 0], boxes[block, 1]):
+        for col in (boxes[block, 2], boxes[block, 3]):
+            if not touches(r, c, row, col, witness[w, 1], witness[w, 2], witness[w, 3]):
+                return False
+    return True
 
 
 @kernel
@@ -201,25 +295,52 @@ def _heap_sift_down(keys, ids, start, size):
 
 @kernel
 def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
-             memo, work, work_cap, stop_flag, keep):
+             memo, work, work_cap, stop_flag, keep, best_all, parent_all, donor_lo, shared,
+             witness_all, twin_hi, shared_last):
     """
     Lightest chain of mutually visible points of ``points[lo:hi]`` into ``keep``.
 
     Return _DONE, _CAPPED (``keep`` untouched) or _STOPPED (the best chain to
-    the last finished point, then the raw rest).
+    the last finished point, then the raw rest).  The programme up to point
+    ``j`` depends only on points ``0..j``: the first ``shared`` points, equal
+    to those of a path already done at ``donor_lo``, take its results.  The
+    results stay in ``best_all[lo:hi]`` and ``parent_all[lo:hi]``, the
+    witnesses in ``witness_all[lo:hi]``.  Witnesses are blocked squares, good
+    for any segment: the shared first points and the ``shared_last`` last
+    points (equal to those ending at ``twin_hi``) start with their twins'.
     """
     n = hi - lo
-    best = np.empty(n)
-    parent = np.zeros(n, dtype=np.int64)
+    best = best_all[lo:hi]
+    parent = parent_all[lo:hi]
     heap_keys = np.empty(n)
     heap_ids = np.empty(n, dtype=np.int64)
     # Row i: the last cell that blocked a segment from point i; row n: the last of all.
     witness = np.zeros((n + 1, 4), dtype=np.int64)
+    if shared > 0:
+        _copy(witness, _ZERO, witness_all, donor_lo, shared)
+    if shared_last > 0:
+        _copy(witness, n - shared_last, witness_all, twin_hi - shared_last, shared_last)
+    # Bounding box (rows, cols) of each block of _BLOCK consecutive points.
+    boxes = np.empty(((n + _BLOCK - 1) // _BLOCK, 4), dtype=np.int64)
+    for block in range(boxes.shape[0]):
+        first = lo + block * _BLOCK
+        last = min(first + _BLOCK, hi)
+        boxes[block, 0] = boxes[block, 1] = points[first, 0]
+        boxes[block, 2] = boxes[block, 3] = points[first, 1]
+        for k in range(first + 1, last):
+            boxes[block, 0] = min(boxes[block, 0], points[k, 0])
+            boxes[block, 1] = max(boxes[block, 1], points[k, 0])
+            boxes[block, 2] = min(boxes[block, 2], points[k, 1])
+            boxes[block, 3] = max(boxes[block, 3], points[k, 1])
     best[0] = 0.0
+    parent[0] = 0
+    if shared > 1:
+        _copy(best_all, lo, best_all, donor_lo, shared)
+        _copy(parent_all, lo, parent_all, donor_lo, shared)
     spent = np.int64(0)
     done = n - 1        # last point whose best chain is final
     status = _DONE
-    for j in range(1, n):
+    for j in range(max(shared, 1), n):
         if stop_flag[0] != 0:
             done = j - 1
             status = _STOPPED
@@ -231,26 +352,39 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
                                           points[b - 1, 0], points[b - 1, 1], rb, cb)
         chosen = j - 1
         size = 0
-        for i in range(j - 1):
-            a = lo + i
-            bound = best[i] + np.hypot(float(points[a, 0] - rb), float(points[a, 1] - cb))
-            # Length-only, a tie with j - 1 goes to the earlier point (an argmin's choice).
-            if bound < incumbent or (not use_cost and bound == incumbent):
-                # Refused by a witness: invisible, no need to order it.
-                if not sampled and (
-                        (witness[i, 0] == 1 and touches(points[a, 0], points[a, 1], rb, cb,
-                                                        witness[i, 1], witness[i, 2],
-                                                        witness[i, 3]))
-                        or (witness[n, 0] == 1 and touches(points[a, 0], points[a, 1], rb, cb,
-                                                           witness[n, 1], witness[n, 2],
-                                                           witness[n, 3]))):
+        for block in range(0, (j - 1 + _BLOCK - 1) // _BLOCK):
+            i_lo = block * _BLOCK
+            i_hi = min(i_lo + _BLOCK, j - 1)
+            # A witness whose shadow (convex, seen from P_j) holds the block's whole
+            # box refuses all of its points at once.
+            if not sampled and (_shadowed(boxes, block, rb, cb, witness, n)
+                                or _shadowed(boxes, block, rb, cb, witness, i_lo)
+                                or _shadowed(boxes, block, rb, cb, witness, i_hi - 1)):
+                continue
+            for i in range(i_lo, i_hi):
+                a = lo + i
+                # Few candidates fail the bound, but those cost only a multiply.
+                gap = incumbent - best[i]
+                if gap < 0.0:
                     continue
-                heap_keys[size] = bound
-                heap_ids[size] = i
-                size += 1
-        spent += j
+                d_row = float(points[a, 0] - rb)
+                d_col = float(points[a, 1] - cb)
+                if d_row * d_row + d_col * d_col > gap * gap * (1.0 + 1e-9) + 1e-9:
+                    continue
+                # Refused by a witness: invisible, no need to order it.
+                if not sampled and (_witnessed(witness, i, points[a, 0], points[a, 1], rb, cb)
+                                    or _witnessed(witness, n, points[a, 0], points[a, 1], rb,
+                                                  cb)):
+                    continue
+                bound = best[i] + np.hypot(d_row, d_col)
+                # Length-only, a tie with j - 1 goes to the earlier point (an argmin's).
+                if bound < incumbent or (not use_cost and bound == incumbent):
+                    heap_keys[size] = bound
+                    heap_ids[size] = i
+                    size += 1
+        spent += j + size
         for start in range(size // 2 - 1, -1, -1):
-            _heap_sift_down(heap_keys, heap_ids, start, size)
+            _heap_sift_down(heap_keys, heap_ids, np.int64(start), size)
         while size > 0:
             bound = heap_keys[0]
             i = heap_ids[0]
@@ -262,13 +396,13 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
             size -= 1
             heap_keys[0] = heap_keys[size]
             heap_ids[0] = heap_ids[size]
-            _heap_sift_down(heap_keys, heap_ids, 0, size)
+            _heap_sift_down(heap_keys, heap_ids, _ZERO, size)
             before = work[0]
             a = lo + i
             visible = _clear(blocked, sampled, step_cells, memo, work, witness, i, n,
                              points[a, 0], points[a, 1], rb, cb)
             if visible and use_cost:
-                total = best[i] + _weight(cell_cost, cost_weight, True, work, points[a, 0],
+                total = best[i] + _weight(cell_cost, cost_weight, use_cost, work, points[a, 0],
                                           points[a, 1], rb, cb)
                 if total < incumbent:
                     incumbent = total
@@ -277,12 +411,13 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
                 # Cheapest first and exact weights: the first visible one is optimal.
                 incumbent = bound
                 chosen = i
-            spent += (work[0] - before) * WORK_PER_TEST
+            spent += WORK_PER_POP + (work[0] - before) * WORK_PER_TEST
             if visible and not use_cost:
                 break
             if spent > work_cap:
-                return _CAPPED
+                break
         if spent > work_cap:
+            _copy(witness_all, lo, witness, _ZERO, n)
             return _CAPPED
         if status == _STOPPED:
             done = j - 1
@@ -290,35 +425,92 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
         best[j] = incumbent
         parent[j] = chosen
     if status == _STOPPED:
-        keep[lo + done:hi] = True
+        _fill(keep, lo + done, hi)
     k = done
     keep[lo + k] = True
     while k != 0:
         k = parent[k]
         keep[lo + k] = True
+    _copy(witness_all, lo, witness, _ZERO, n)
     return status
+
+
+@kernel
+def _common_run(points, lo_a, hi_a, lo_b, hi_b, from_end):
+    # How many first (or last) points two paths share.
+    n = min(hi_a - lo_a, hi_b - lo_b)
+    for k in range(n):
+        a = hi_a - 1 - k if from_end else lo_a + k
+        b = hi_b - 1 - k if from_end else lo_b + k
+        if points[a, 0] != points[b, 0] or points[a, 1] != points[b, 1]:
+            return k
+    return n
 
 
 @kernel
 def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, points,
                 offsets, work_cap, stop_flag, memo, keep, fell_back):
-    """Smooth every path ``points[offsets[p]:offsets[p + 1]]``; mark kept points in ``keep``."""
+    """
+    Smooth every path ``points[offsets[p]:offsets[p + 1]]``; mark kept points in ``keep``.
+
+    Paths share work with up to _DONORS earlier ones: optimal takes the
+    programme over their longest common first points, greedy copies the chain
+    once it reaches a kept point in their common last points.
+    """
     use_cost = cost_weight > 0.0
     work = np.zeros(1, dtype=np.int64)
-    for p in range(offsets.shape[0] - 1):
+    count = offsets.shape[0] - 1
+    best_all = np.zeros(points.shape[0])
+    parent_all = np.zeros(points.shape[0], dtype=np.int64)
+    # 1: smoothed optimal, 2: smoothed greedy, to the end (not stopped).
+    finished = np.zeros(count, dtype=np.int8)
+    donors = np.zeros((_DONORS, 4), dtype=np.int64)
+    witness_all = np.zeros((points.shape[0], 4), dtype=np.int64)
+    has_witnesses = np.zeros(count, dtype=np.bool_)
+    for p in range(count):
         lo = offsets[p]
         hi = offsets[p + 1]
         if hi - lo <= 2 or stop_flag[0] != 0:
-            keep[lo:hi] = True
+            _fill(keep, lo, hi)
             continue
         if optimal:
+            shared = shared_last = _ZERO
+            donor_lo = twin_hi = lo
+            for q in range(max(0, p - _DONORS), p):
+                if finished[q] == 1:
+                    run = _common_run(points, lo, hi, offsets[q], offsets[q + 1], _ZERO)
+                    if run > shared:
+                        shared = run
+                        donor_lo = offsets[q]
+                if has_witnesses[q]:
+                    run = _common_run(points, lo, hi, offsets[q], offsets[q + 1], _ONE)
+                    if run > shared_last:
+                        shared_last = run
+                        twin_hi = offsets[q + 1]
             status = _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost,
-                              points, lo, hi, memo, work, work_cap, stop_flag, keep)
+                              points, lo, hi, memo, work, work_cap, stop_flag, keep, best_all,
+                              parent_all, donor_lo, shared, witness_all, twin_hi, shared_last)
+            has_witnesses[p] = True
+            if status == _DONE:
+                finished[p] = 1
             if status != _CAPPED:
                 continue
             fell_back[p] = True
-        _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
-                memo, work, stop_flag, keep)
+        used = 0
+        for q in range(max(0, p - _DONORS), p):
+            if finished[q] == 2:
+                last = _common_run(points, lo, hi, offsets[q], offsets[q + 1], _ONE)
+                if last > 1:
+                    donors[used, 0] = offsets[q]
+                    donors[used, 1] = offsets[q + 1]
+                    donors[used, 2] = last
+                    donors[used, 3] = _common_run(points, lo, hi, offsets[q], offsets[q + 1],
+                                                  _ZERO)
+                    used += 1
+        status = _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points,
+                         lo, hi, memo, work, stop_flag, keep, donors[:used])
+        if status == _DONE:
+            finished[p] = 2
     return work[0]
 
 
