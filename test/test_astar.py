@@ -381,11 +381,11 @@ def test_flag_raised_while_the_kernel_runs():
 # ---------------------------------------------------------------------------
 # A real map
 
-NAV2_WAREHOUSE = (Path(__file__).resolve().parents[2] / 'shared' / 'maps' / 'ros'
-                  / 'nav2_bringup' / 'warehouse.yaml')
+NAV2_WAREHOUSE = third_party_maps_dir() / 'ros' / 'nav2_bringup' / 'warehouse.yaml'
 
 
-@pytest.mark.skipif(not NAV2_WAREHOUSE.is_file(), reason='shared Nav2 maps not present')
+@pytest.mark.skipif(not NAV2_WAREHOUSE.is_file(),
+                    reason=str(missing_maps_reason('ros', 'nav2_bringup')))
 @pytest.mark.parametrize('connectivity', [8, 16])
 def test_nav2_warehouse_equals_the_old_astar(connectivity):
     from aaco_planner.core.inflation import inflate

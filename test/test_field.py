@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 import threading
 
 import numpy as np
@@ -11,11 +10,11 @@ import pytest
 from aaco_planner.core.astar import astar
 from aaco_planner.core.errors import NoPathError, PlanningCancelledError, PlanningTimeoutError
 from aaco_planner.core.field import cost_to_go, descend
+from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
 from aaco_planner.core.stop import CANCELLED, OUT_OF_TIME, StopSignal
 from oracle_search import path_cost, reference_dijkstra
 
-NAV2_WAREHOUSE = (Path(__file__).resolve().parents[2] / 'shared' / 'maps' / 'ros'
-                  / 'nav2_bringup' / 'warehouse.yaml')
+NAV2_WAREHOUSE = third_party_maps_dir() / 'ros' / 'nav2_bringup' / 'warehouse.yaml'
 
 
 def random_case(seed: int):
@@ -198,7 +197,8 @@ def test_flag_raised_while_the_field_runs():
         timer.cancel()
 
 
-@pytest.mark.skipif(not NAV2_WAREHOUSE.is_file(), reason='shared Nav2 maps not present')
+@pytest.mark.skipif(not NAV2_WAREHOUSE.is_file(),
+                    reason=str(missing_maps_reason('ros', 'nav2_bringup')))
 def test_nav2_warehouse_field_matches_astar_and_descends():
     from aaco_planner.core.inflation import inflate
     from aaco_planner.core.maps import load_map_server_yaml

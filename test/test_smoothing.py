@@ -9,7 +9,6 @@ programmes over all point pairs.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 import threading
 import time
 
@@ -20,13 +19,13 @@ import pytest
 from aaco_planner.core import smoothing
 from aaco_planner.core.astar import astar, path_length
 from aaco_planner.core.errors import NoPathError
+from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
 from aaco_planner.core.line_of_sight import (segment_is_clear, segments_clear,
                                              segments_clear_sampled, segments_cost)
 from aaco_planner.core.smoothing import path_is_clear, smooth_path, smooth_paths
 from aaco_planner.core.stop import StopSignal
 
-WAREHOUSE = Path(__file__).resolve().parents[1] / '..' / 'shared' / 'maps' / 'ros' / \
-    'nav2_bringup' / 'warehouse.yaml'
+WAREHOUSE = third_party_maps_dir() / 'ros' / 'nav2_bringup' / 'warehouse.yaml'
 
 
 def random_walk(blocked: np.ndarray, rng, steps: int) -> np.ndarray:
@@ -381,7 +380,8 @@ def _warehouse_crop():
     return np.array(grid.blocked[300:620, 200:520])
 
 
-@pytest.mark.skipif(not WAREHOUSE.exists(), reason='needs ../shared/maps')
+@pytest.mark.skipif(not WAREHOUSE.exists(),
+                    reason=str(missing_maps_reason('ros', 'nav2_bringup')))
 def test_optimal_equals_brute_force_on_the_warehouse():
     blocked = _warehouse_crop()
     free = np.argwhere(~blocked)
