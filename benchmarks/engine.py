@@ -153,9 +153,10 @@ def _real_maps(quick: bool) -> tuple[list[str], list[dict[str, Any]]]:
 
 _MEMORY_SCRIPT = r'''
 import json, sys, time
+import pathlib
 sys.path.insert(0, sys.argv[1])
 def hwm():
-    for line in Path('/proc/self/status').read_text().splitlines():
+    for line in pathlib.Path('/proc/self/status').read_text().splitlines():
         if line.startswith('VmHWM:'):
             return float(line.split()[1]) / 1024.0
 from aaco_planner.core import jit

@@ -41,7 +41,8 @@ from .moves import path_length
 from .smoothing import smooth_paths
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
-__all__ = ['ColonyOutcome', 'ColonyRegion', 'make_region', 'run_colony', 'TAU_FLOOR']
+__all__ = ['ColonyOutcome', 'ColonyRegion', 'make_region', 'make_region_from_field',
+           'padded_free', 'run_colony', 'TAU_FLOOR']
 
 #: Smallest pheromone value an ant sees on a move (numerical guard, ours).
 TAU_FLOOR = 1e-150
@@ -68,7 +69,7 @@ class ColonyRegion:
         1 where the padded cell is free (the corner-cutting rule reads it).
     region_of : ndarray of int32, same shape
         Compact index of each padded cell in the region, -1 outside.
-    cells : ndarray of int64, shape (N,)
+    cells : ndarray of int32, shape (N,)
         Padded flat index of each region cell.
 
     """
@@ -102,7 +103,36 @@ def _index_region(free, mask, region_of):
             count += 1
         else:
             region_of[i] = -1
-    cells = np.empty(count, dtype=np.int64)
+    cells = np.empty(count, dtype=np.int32)
+    for i in range(free.size):
+        if region_of[i] >= 0:
+            cells[region_of[i]] = i
+    return cells
+
+
+@kernel
+def _index_region_field(free, field, width, sr, sc, bound, region_of):
+    # Padded cell (r + 1, c + 1) is in the region when it is free, reachable and
+    # octile(S, cell) + D(cell) <= bound: a lower bound on any path through it.
+    stride = width + 2
+    height = field.size // width
+    region_of[:] = -1
+    diag = math.sqrt(2.0) - 2.0
+    count = 0
+    for r in range(height):
+        dr = abs(r - sr)
+        for c in range(width):
+            d = field[r * width + c]
+            if not d <= bound:
+                continue
+            i = (r + 1) * stride + c + 1
+            if not free[i]:
+                continue
+            dc = abs(c - sc)
+            if d + dr + dc + diag * min(dr, dc) <= bound:
+                region_of[i] = count
+                count += 1
+    cells = np.empty(count, dtype=np.int32)
     for i in range(free.size):
         if region_of[i] >= 0:
             cells[region_of[i]] = i
@@ -129,6 +159,28 @@ def make_region(blocked: NDArray[np.bool_], mask: NDArray[np.bool_] | None = Non
         mask_padded = mask_padded.reshape(-1)
     region_of = np.empty(free_padded.size, dtype=np.int32)
     cells = _index_region(free_padded, mask_padded, region_of)
+    return ColonyRegion((height, width), free_padded, region_of, cells)
+
+
+def make_region_from_field(blocked: NDArray[np.bool_], field: NDArray[np.floating],
+                           start: tuple[int, int], detour: float,
+                           free_padded: NDArray[np.uint8] | None = None) -> ColonyRegion:
+    """
+    Index the cells a path at most ``detour`` (a fraction) longer than the optimum may use.
+
+    ``field`` is the cost-to-go to the goal; a cell j is kept when
+    ``octile(start, j) + field[j] <= (1 + detour) * field[start]`` (plus a cell
+    of slack), so no such path leaves the region.
+    """
+    blocked = np.asarray(blocked, dtype=bool)
+    height, width = blocked.shape
+    if free_padded is None:
+        free_padded = padded_free(blocked)
+    flat = np.ascontiguousarray(field, dtype=np.float32).reshape(-1)
+    bound = (1.0 + detour) * float(field[start]) + 1.5
+    region_of = np.empty(free_padded.size, dtype=np.int32)
+    cells = _index_region_field(free_padded, flat, width, start[0], start[1], bound,
+                                region_of)
     return ColonyRegion((height, width), free_padded, region_of, cells)
 
 
@@ -182,10 +234,10 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
     gr, gc = goal // stride, goal % stride
     beta_int = int(beta)
     linear = alpha == 1.0 and heur_code == 3 and beta == beta_int and beta_int <= 32
-    path = np.empty(n_region + 1, dtype=np.int64)
+    path = np.empty(n_region + 1, dtype=np.int32)
     slots = np.empty(n_region + 1, dtype=np.int8)
     cap = 1024
-    out_cells = np.empty(cap, dtype=np.int64)
+    out_cells = np.empty(cap, dtype=np.int32)
     out_slots = np.empty(cap, dtype=np.int8)
     out_offsets = np.zeros(n_ants + 1, dtype=np.int64)
     out_lengths = np.empty(n_ants, dtype=np.float64)
@@ -318,7 +370,7 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
             if need > cap:
                 while cap < need:
                     cap *= 2
-                grown = np.empty(cap, dtype=np.int64)
+                grown = np.empty(cap, dtype=np.int32)
                 grown[:used] = out_cells[:used]
                 out_cells = grown
                 grown_s = np.empty(cap, dtype=np.int8)
@@ -461,7 +513,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         The only source of randomness.
     region : ColonyRegion, optional
         The cells the colony may use; default all free cells of ``blocked``.
-    field : ndarray of float64, shape (H, W), optional
+    field : ndarray of float32, shape (H, W), optional
         The exact cost-to-go to ``goal``; required by the ``detour`` heuristic.
     guide_cells : ndarray, optional
         The guide (A*) path, 8-connected; with ``config.astar_init`` its moves
@@ -499,8 +551,8 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     if region.region_of[s_flat] < 0 or region.region_of[g_flat] < 0:
         raise ValueError(f'start {start} and goal {goal} must lie in the colony region')
     n_region = len(region.cells)
-    field_flat = (np.ascontiguousarray(field, dtype=np.float64).reshape(-1)
-                  if field is not None else np.zeros(1))
+    field_flat = (np.ascontiguousarray(field, dtype=np.float32).reshape(-1)
+                  if field is not None else np.zeros(1, dtype=np.float32))
     warm = initial_tau is not None and initial_tau.shape == (n_region * 8,)
     if warm:
         # The cached pattern on the A* seeding's scale: tau_base where the last colony left
@@ -653,7 +705,11 @@ def _warm_up() -> None:
     config = PlannerConfig(heuristic='goal', max_iterations=1, stagnation_limit=1,
                            ant_count=2, seed=0, smoothing='none')
     run_colony(blocked, (0, 0), (3, 3), config, np.random.default_rng(0))
-    field = np.zeros((4, 4))
+    rows, cols = np.mgrid[0:4, 0:4]
+    dr, dc = 3 - rows, 3 - cols
+    field = (np.maximum(dr, dc) + (math.sqrt(2.0) - 1.0) * np.minimum(dr, dc)).astype(
+        np.float32)  # the octile distance: the cost-to-go of an empty grid
     config = config.replace(heuristic='detour')
+    region = make_region_from_field(blocked, field, (0, 0), 0.25)
     run_colony(blocked, (0, 0), (3, 3), config, np.random.default_rng(0), field=field,
-               guide_cells=np.array([(0, 0), (1, 1), (2, 2), (3, 3)]))
+               region=region, guide_cells=np.array([(0, 0), (1, 1), (2, 2), (3, 3)]))

@@ -118,6 +118,11 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 'goal (the guide is a walk down the cached field and the rest of the last path '
                 'to it is a candidate; with warm_start the ants start from that goal\'s '
                 'pheromone); 0 smooths those candidates without a colony', 0, 10000),
+    ConfigField('region_detour', float, 0.25,
+                'ours, with the detour heuristic: the ants may use the cells j with '
+                'octile(S, j) + D_j <= (1 + region_detour) D_S, so every path at most that '
+                'fraction longer than the optimum stays open and the pheromone covers no more',
+                0.0, 100.0),
     ConfigField('corridor_radius_cells', int, 0,
                 'restrict the colony to cells within this distance of the A* path '
                 '[planning cells]; 0 is the whole map', 0, 100000),

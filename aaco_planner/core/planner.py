@@ -41,7 +41,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .astar import astar, path_length
-from .colony import ColonyOutcome, make_region, padded_free, run_colony
+from .colony import ColonyOutcome, make_region, make_region_from_field, padded_free, \
+    run_colony
 from .config import PlannerConfig, PRESETS
 from .errors import (GoalOccupiedError, GoalOutsideMapError, NoPathError, PlanningError,
                      StartOccupiedError, StartOutsideMapError)
@@ -204,8 +205,9 @@ class _GoalState:
     last_path: NDArray[np.intp] | None = None
     #: The raw cell path those waypoints smooth.
     last_raw: NDArray[np.intp] | None = None
-    #: The last colony's pheromone, sparse: move indices and values (warm_start).
-    tau_index: NDArray[np.int32] | None = None
+    #: The last colony's pheromone, sparse: moves as padded cell * 8 + move slot
+    #: (regions differ between starts), and values (warm_start).
+    tau_index: NDArray[np.int64] | None = None
     tau_value: NDArray[np.float32] | None = None
 
     @property
@@ -216,19 +218,24 @@ class _GoalState:
                 total += part.nbytes
         return total
 
-    def keep_tau(self, tau: NDArray[np.float32] | None) -> None:
+    def keep_tau(self, tau: NDArray[np.float32] | None, region) -> None:
         """Keep the moves the colony marked (above the untouched level), sparsely."""
         if tau is None or not len(tau):
             self.tau_index = self.tau_value = None
             return
-        index = np.flatnonzero(tau > tau.min() * (1.0 + 1e-3)).astype(np.int32)
-        self.tau_index, self.tau_value = index, tau[index]
+        marked = np.flatnonzero(tau > tau.min() * (1.0 + 1e-3))
+        self.tau_index = region.cells[marked // 8].astype(np.int64) * 8 + marked % 8
+        self.tau_value = tau[marked]
 
-    def dense_tau(self, size: int) -> NDArray[np.float32] | None:
-        if self.tau_index is None or (len(self.tau_index) and self.tau_index[-1] >= size):
+    def dense_tau(self, region) -> NDArray[np.float32] | None:
+        """Return the kept pheromone on ``region``'s moves (0 where none was kept)."""
+        if self.tau_index is None:
             return None
-        tau = np.zeros(size, dtype=np.float32)
-        tau[self.tau_index] = self.tau_value
+        tau = np.zeros(len(region.cells) * 8, dtype=np.float32)
+        where = region.region_of[self.tau_index // 8]
+        inside = where >= 0
+        tau[where[inside].astype(np.int64) * 8 + self.tau_index[inside] % 8] = \
+            self.tau_value[inside]
         return tau
 
 
@@ -461,18 +468,18 @@ class Planner:
         if wants_field:
             t1 = time.perf_counter()
             if state is None:
-                # Rounded to float32 as the cache keeps it, so cold and reused plans agree.
-                field32 = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop,
-                                     node_mask=mask).astype(np.float32)
+                # float32: half the memory, and what the cache keeps (cold and reused
+                # plans see the same field).
+                field = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop, node_mask=mask,
+                                   dtype=np.float32)
                 if cacheable:
-                    state = _GoalState(field32)
+                    state = _GoalState(field)
             else:
-                field32 = state.field
-            field = field32.astype(np.float64)
+                field = state.field
             times['field'] = time.perf_counter() - t1
             if not np.isfinite(field[pgrid.start]):
                 raise NoPathError('the start is not connected to the goal')
-            mask = np.isfinite(field)
+            mask = None  # the region comes from the field itself
             if cells is None and wants_guide:
                 t1 = time.perf_counter()
                 cells = descend(field, pgrid.start, blocked=pgrid.blocked)
@@ -487,7 +494,11 @@ class Planner:
         t0 = time.perf_counter()
         free = self.free_padded() if pgrid.factor == 1 else None
         state = guide.state
-        region = make_region(pgrid.blocked, guide.region_mask, free_padded=free)
+        if guide.field is not None:
+            region = make_region_from_field(pgrid.blocked, guide.field, pgrid.start,
+                                            config.region_detour, free_padded=free)
+        else:
+            region = make_region(pgrid.blocked, guide.region_mask, free_padded=free)
         goal = pgrid.goal
         if guide.reused:
             # A replan: the cached field already says where the goal is; a few iterations
@@ -499,13 +510,13 @@ class Planner:
                                     stagnation_limit=min(config.stagnation_limit, iterations))
         rng = np.random.default_rng(None if config.seed < 0 else config.seed)
         warm = state is not None and config.warm_start
-        initial_tau = state.dense_tau(len(region.cells) * 8) if warm and guide.reused else None
+        initial_tau = state.dense_tau(region) if warm and guide.reused else None
         outcome = run_colony(pgrid.blocked, pgrid.start, goal, config, rng,
                              region=region, field=guide.field, guide_cells=guide.cells,
                              stop=stop, max_candidates=_COLONY_CANDIDATES,
                              initial_tau=initial_tau, keep_tau=warm)
         if warm:
-            state.keep_tau(outcome.tau)
+            state.keep_tau(outcome.tau, region)
         times['colony'] = time.perf_counter() - t0
         return outcome
 
