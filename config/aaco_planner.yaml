@@ -65,9 +65,11 @@
     # a blocked start (e.g. inside inflation) escapes to the nearest free cell within this
     # distance [m] (range [0, 1000])
     start_escape: 0.5
-    # planning time budget [s] for the colony; when it runs out the best path so far (A*'s at
-    # least, which always completes) is returned; 0 is no budget (range [0, 3600])
-    max_planning_time: 0.0
+    # time budget of the whole plan [s], every stage included, measured from the moment a
+    # worker starts it; a change applies to running plans too; when it runs out the best path
+    # so far is returned (status timeout), or an empty plan with code timeout if none was
+    # found yet; 0 is no budget (range [0, 3600])
+    max_planning_time: 5.0
     # random seed; -1 draws a fresh one per plan (range [-1, 2147483647])
     seed: -1
     # plan on a grid coarser by this odd factor (a coarse cell is blocked when any of its
@@ -85,6 +87,19 @@
     allow_unknown: false
     # spacing of the poses of the published Path [m]; 0 is the map resolution (range [0, 100])
     path_resolution: 0.0
+    # most poses of a published Path: when path_resolution would give more, the spacing is
+    # widened to fit (logged, and noted in the reason) (range [2, 10000000])
+    max_path_poses: 100000
+    # memory budget of one plan [MiB] (estimated up front: the map's node graph plus the
+    # plan's own arrays); a map or request over it is refused with the estimate (code
+    # memory_budget) (range [1, 1e+06])
+    max_planning_memory_mb: 1024.0
+    # planning workers, each plans one request at a time; 0 is the number of cores (range [0,
+    # 64]; read-only (set at start-up))
+    planner_threads: 0
+    # requests waiting for a worker (running ones not counted); one more is refused at once
+    # with code busy (range [0, 1000]; read-only (set at start-up))
+    max_queued_plans: 16
     # publish the pheromone of the last plan on pheromone_topic (0..100)
     publish_pheromone: false
     # larger maps (width x height) are refused before any allocation [cells] (range [1,

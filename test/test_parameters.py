@@ -32,9 +32,48 @@ def test_every_core_field_is_one_parameter_with_the_core_range():
     assert set(by_field) == {f.name for f in CONFIG_FIELDS}
     for field in CONFIG_FIELDS:
         spec = by_field[field.name]
-        assert (spec.type, spec.default, spec.min, spec.max, spec.choices,
-                spec.min_exclusive) == (field.type, field.default, field.min, field.max,
+        assert (spec.type, spec.min, spec.max, spec.choices,
+                spec.min_exclusive) == (field.type, field.min, field.max,
                                         field.choices, field.min_exclusive), field.name
+        if field.name == 'max_planning_time_s':
+            # The node bounds every plan by default (issue 14); the core's default is 0.
+            assert spec.default == P.DEFAULT_MAX_PLANNING_TIME_S > 0.0
+        else:
+            assert spec.default == field.default, field.name
+
+
+def test_new_node_parameters_have_documented_defaults():
+    by_name = P.PARAMETER_BY_NAME
+    assert by_name['max_planning_memory_mb'].default == 1024.0
+    assert by_name['max_path_poses'].default == 100_000
+    assert by_name['planner_threads'].read_only and by_name['planner_threads'].default == 0
+    assert by_name['max_queued_plans'].read_only
+    assert 'whole plan' in by_name['max_planning_time'].description
+
+
+@pytest.mark.parametrize('order', [0, 1])
+def test_cross_field_rules_do_not_depend_on_the_order_of_a_set(order):
+    current = P.default_values()
+    # tau_base must stay below tau_astar: [20, 30] is legal as a whole, not one at a time.
+    members = [('tau_base', 20.0), ('tau_astar', 30.0)]
+    if order:
+        members.reverse()
+    whole = dict(members)
+    for name, value in members:
+        assert P.validation_problems_for_set(current, {name: value}, whole) == [], name
+        current[name] = value
+    assert P.validation_problems(current) == []
+
+
+def test_a_set_that_breaks_a_rule_refuses_each_member_with_the_same_reason():
+    current = P.default_values()
+    whole = {'tau_base': 50.0, 'tau_astar': 30.0, 'beta': 'bad'}
+    first = P.validation_problems_for_set(current, {'tau_base': 50.0}, whole)
+    second = P.validation_problems_for_set(current, {'tau_astar': 30.0}, whole)
+    assert first and first == second
+    # The badly typed member is refused for its type alone and does not count in the result.
+    assert 'beta must be a double' in P.validation_problems_for_set(
+        current, {'beta': 'bad'}, whole)[0]
 
 
 @pytest.mark.parametrize('name, field, unit', [
@@ -61,7 +100,8 @@ def test_topic_names_are_read_only_and_algorithm_values_are_not():
 def test_defaults_are_valid_and_give_the_core_defaults():
     assert P.validation_problems(P.default_values()) == []
     settings = P.settings_from_values({})
-    assert settings.config == PlannerConfig()
+    # The core's defaults, but the node bounds every plan in time (issue 14).
+    assert settings.config == PlannerConfig(max_planning_time_s=P.DEFAULT_MAX_PLANNING_TIME_S)
     assert settings.robot_radius_m == P.PARAMETER_BY_NAME['robot_radius'].default
     assert settings.occupied_threshold == 65
     assert settings.allow_unknown is False

@@ -18,10 +18,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidMapError
 
-__all__ = ['GridMap', 'DEFAULT_MAX_MAP_CELLS', 'occupancy_to_blocked']
+__all__ = ['GridMap', 'DEFAULT_MAX_MAP_CELLS', 'MIN_RESOLUTION_M', 'MAX_RESOLUTION_M',
+           'MAX_ABS_COORDINATE_M', 'occupancy_to_blocked']
 
 #: Largest map accepted by default (cells), about 8000 x 8000.
 DEFAULT_MAX_MAP_CELLS = 64_000_000
+#: Physical bounds of a map: cell size [m] (0.1 mm .. 1 km) and the largest
+#: |coordinate| of its corners [m] (10 000 km, more than any site on Earth).
+MIN_RESOLUTION_M = 1e-4
+MAX_RESOLUTION_M = 1e3
+MAX_ABS_COORDINATE_M = 1e7
 
 
 def occupancy_to_blocked(values: NDArray[np.int8], *, occupied_threshold: int = 65,
@@ -99,6 +105,18 @@ class GridMap:
             object.__setattr__(self, name, value)
         if self.resolution_m <= 0.0:
             raise InvalidMapError(f'resolution_m must be > 0, got {self.resolution_m}')
+        if not MIN_RESOLUTION_M <= self.resolution_m <= MAX_RESOLUTION_M:
+            raise InvalidMapError(
+                f'resolution_m = {self.resolution_m:.6g} m is outside the physical bounds '
+                f'[{MIN_RESOLUTION_M:g}, {MAX_RESOLUTION_M:g}] m')
+        height, width = blocked.shape
+        corners = (self.origin_x_m, self.origin_y_m, self.origin_x_m + width * self.resolution_m,
+                   self.origin_y_m + height * self.resolution_m)
+        if max(abs(v) for v in corners) > MAX_ABS_COORDINATE_M:
+            raise InvalidMapError(
+                f'map corners ({corners[0]:.6g}, {corners[1]:.6g}) .. ({corners[2]:.6g}, '
+                f'{corners[3]:.6g}) m lie outside the physical bounds '
+                f'+-{MAX_ABS_COORDINATE_M:g} m')
 
     @classmethod
     def from_occupancy(cls, data: ArrayLike, width: int, height: int, resolution_m: float,

@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 from .astar import astar, path_length
 from .colony import build_graph, run_colony
 from .config import PlannerConfig, PRESETS
-from .errors import (GoalOccupiedError, GoalOutsideMapError, NoPathError, StartOccupiedError,
+from .errors import (GoalOccupiedError, GoalOutsideMapError, NoPathError,
+                     PlanningCancelledError, PlanningTimeoutError, StartOccupiedError,
                      StartOutsideMapError)
 from .grid import GridMap
 from .inflation import inflate_mask
@@ -133,7 +134,8 @@ def _coarse_endpoint(fine_blocked: NDArray[np.bool_], coarse: NDArray[np.bool_],
 
 def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
          config: PlannerConfig | None = None, *,
-         should_stop: Callable[[], bool] | None = None) -> PlanResult:
+         should_stop: Callable[[], bool] | None = None,
+         budget_s: Callable[[], float] | None = None) -> PlanResult:
     """
     Plan a collision-free path on an inflated grid.
 
@@ -148,6 +150,10 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
     should_stop : callable, optional
         Polled during A* and the colony; when it returns True the plan stops
         with :class:`PlanningCancelledError` (a node shutting down uses it).
+    budget_s : callable, optional
+        Returns the time budget of the whole plan [s] (0 is none), measured
+        from the plan's start; called while the plan runs, so a budget changed
+        meanwhile applies at once.  Overrides ``config.max_planning_time_s``.
 
     Returns
     -------
@@ -167,6 +173,8 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         No path connects them (or no ant of traditional ACO reached the goal).
     PlanningCancelledError
         ``should_stop`` returned True.
+    PlanningTimeoutError
+        The budget ran out before A* found a path.
 
     Notes
     -----
@@ -197,7 +205,9 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         raise GoalOccupiedError(
             f'goal cell (row {requested_goal[0]}, col {requested_goal[1]}) is blocked and no '
             f'free cell lies within goal_tolerance_m = {config.goal_tolerance_m} m')
-    deadline = (t_begin + config.max_planning_time_s) if config.max_planning_time_s > 0 else None
+    budget = _Budget(t_begin, budget_s if budget_s is not None
+                     else (lambda: config.max_planning_time_s))
+    deadline = budget if (budget_s is not None or config.max_planning_time_s > 0) else None
     rng = np.random.default_rng(None if config.seed < 0 else config.seed)
     moved = []
     if start != requested_start:
@@ -230,13 +240,20 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         t0 = time.perf_counter()
         try:
             astar_cells, astar_len = astar(plan_blocked, p_start, p_goal,
-                                           should_stop=should_stop,
+                                           should_stop=budget.stop_or_out_of_time(should_stop),
                                            connectivity=config.astar_connectivity)
+        except PlanningCancelledError:
+            if (should_stop is None or not should_stop()) and budget.exceeded():
+                raise PlanningTimeoutError(
+                    f'max_planning_time = {budget.current_s():g} s ran out during A*, before '
+                    f'any path was found') from None
+            raise
         except NoPathError:
             if factor > 1:
                 # The coarse grid may close a gap the full grid leaves open.
                 result = plan(grid, requested_start, requested_goal,
-                              _full_resolution(config, t_begin), should_stop=should_stop)
+                              _full_resolution(config, t_begin), should_stop=should_stop,
+                              budget_s=budget.remaining_fn())
                 return replace(result, reason=f'{result.reason} (the coarse grid closed the way; '
                                               f'planned at full resolution)')
             raise NoPathError(
@@ -255,7 +272,10 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
             node_mask[astar_cells[:, 0], astar_cells[:, 1]] = True
             node_mask = inflate_mask(node_mask, float(config.corridor_radius_cells))
         graph = build_graph(plan_blocked, node_mask)
-        outcome = run_colony(graph, p_start, p_goal, config, rng, astar_cells=astar_cells,
+        # The colony names the budget in its stop reason: the one in force now.
+        colony_config = config.replace(max_planning_time_s=budget.current_s()) \
+            if budget_s is not None else config
+        outcome = run_colony(graph, p_start, p_goal, colony_config, rng, astar_cells=astar_cells,
                              deadline=deadline, max_candidates=_COLONY_CANDIDATES,
                              should_stop=should_stop)
         t_colony = time.perf_counter() - t0
@@ -294,7 +314,8 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         # the full-resolution plan is the one to trust.
         if factor > 1:
             return plan(grid, requested_start, requested_goal,
-                        _full_resolution(config, t_begin), should_stop=should_stop)
+                        _full_resolution(config, t_begin), should_stop=should_stop,
+                        budget_s=budget.remaining_fn())
         raise NoPathError(f'internal check failed: the path from {start} to {goal} touches a '
                           f'blocked cell; refusing to return it')
 
@@ -324,6 +345,50 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
                    astar_len_cells, iteration, iterations_run, history * factor, dead,
                    (t_astar, t_colony, t_smooth), t_begin, start, goal, requested_start,
                    requested_goal, source, pheromone, moved)
+
+
+class _Budget:
+    """
+    The whole plan's time budget, read again on every look (it may change while the plan runs).
+
+    It also stands in for a float deadline: today's colony compares
+    ``time.perf_counter() > deadline``, which Python turns into
+    ``deadline.__lt__(now)``.
+    """
+
+    def __init__(self, t_begin: float, budget_s: Callable[[], float]) -> None:
+        self._t_begin = t_begin
+        self._budget_s = budget_s
+
+    def current_s(self) -> float:
+        """Return the budget now [s] (0: none)."""
+        value = float(self._budget_s())
+        return value if value > 0.0 else 0.0
+
+    def exceeded(self, now: float | None = None) -> bool:
+        """Tell whether the budget has run out."""
+        budget = self.current_s()
+        now = time.perf_counter() if now is None else now
+        return budget > 0.0 and now - self._t_begin > budget
+
+    def __lt__(self, now: float) -> bool:
+        return self.exceeded(float(now))
+
+    def __gt__(self, now: float) -> bool:
+        return not self.exceeded(float(now))
+
+    def stop_or_out_of_time(self, should_stop: Callable[[], bool] | None) -> Callable[[], bool]:
+        """Return a ``should_stop`` that is also true once the budget has run out."""
+        return lambda: bool(should_stop is not None and should_stop()) or self.exceeded()
+
+    def remaining_fn(self) -> Callable[[], float]:
+        """Return a budget callable for a plan started now: what is left of this one."""
+        def remaining() -> float:
+            budget = self.current_s()
+            if budget <= 0.0:
+                return 0.0
+            return max(budget - (time.perf_counter() - self._t_begin), 1e-6)
+        return remaining
 
 
 def _full_resolution(config: PlannerConfig, t_begin: float) -> PlannerConfig:

@@ -33,7 +33,8 @@ from aaco_planner.core.grid import GridMap
 
 __all__ = ['QUATERNION_NORM_TOLERANCE', 'yaw_from_quaternion', 'quaternion_from_yaw',
            'occupancy_data_view', 'grid_from_occupancy_grid', 'occupancy_grid_from_grid',
-           'path_from_waypoints', 'pheromone_grid', 'pose_xy', 'waypoints_of_path']
+           'path_from_waypoints', 'pheromone_grid', 'pose_xy', 'waypoints_of_path',
+           'path_pose_count', 'spacing_for_pose_cap']
 
 #: Largest accepted deviation of a quaternion's norm from 1.
 QUATERNION_NORM_TOLERANCE = 1e-3
@@ -329,6 +330,52 @@ def path_from_waypoints(waypoints_xy: ArrayLike, frame_id: str, stamp=None, *,
                                                 w=float(q.w))
     path.poses = poses
     return path
+
+
+def path_pose_count(waypoints_xy: ArrayLike, resolution_m: float) -> int:
+    """
+    Return how many poses :func:`path_from_waypoints` would give, without building them.
+
+    Raises
+    ------
+    ValueError
+        If ``resolution_m`` is not > 0.
+
+    """
+    if not (math.isfinite(resolution_m) and resolution_m > 0.0):
+        raise ValueError(f'resolution_m must be finite and > 0, got {resolution_m}')
+    points = np.asarray(waypoints_xy, dtype=np.float64).reshape(-1, 2)
+    if len(points) == 0:
+        return 0
+    lengths = np.hypot(*np.diff(points, axis=0).T) if len(points) > 1 else np.zeros(0)
+    lengths = lengths[lengths > 0.0]  # consecutive duplicates are dropped
+    steps = np.maximum(1, np.ceil(lengths / resolution_m - 1e-9))
+    return int(steps.sum()) + 1
+
+
+def spacing_for_pose_cap(waypoints_xy: ArrayLike, resolution_m: float,
+                         max_poses: int) -> float | None:
+    """
+    Return the pose spacing [m] that keeps the Path within ``max_poses`` poses.
+
+    ``resolution_m`` itself when it fits; a wider spacing when it does not
+    (the waypoints stay poses, so the segments keep their shape); None when
+    even the waypoints alone are more than ``max_poses``.
+    """
+    points = np.asarray(waypoints_xy, dtype=np.float64).reshape(-1, 2)
+    if path_pose_count(points, resolution_m) <= max_poses:
+        return resolution_m
+    lengths = np.hypot(*np.diff(points, axis=0).T) if len(points) > 1 else np.zeros(0)
+    lengths = lengths[lengths > 0.0]
+    room = max_poses - 1 - len(lengths)  # each segment adds ceil(l / r) <= l / r + 1 poses
+    if room <= 0:
+        return None
+    spacing = max(float(lengths.sum()) / room, resolution_m)
+    for _ in range(64):  # float rounding at the edge: widen a hair until it fits
+        if path_pose_count(points, spacing) <= max_poses:
+            break
+        spacing *= 1.0 + 1e-6
+    return spacing
 
 
 def waypoints_of_path(path: Path) -> NDArray[np.float64]:

@@ -43,8 +43,9 @@ from aaco_planner.core.grid import DEFAULT_MAX_MAP_CELLS
 
 __all__ = ['ParameterSpec', 'PARAMETERS', 'PARAMETER_BY_NAME', 'PlannerSettings',
            'MAP_SETTINGS', 'declarations', 'descriptor', 'value_problem',
-           'validation_problems', 'settings_from_values', 'default_values', 'markdown_table',
-           'defaults_yaml']
+           'validation_problems', 'validation_problems_for_set', 'settings_from_values',
+           'default_values', 'markdown_table', 'defaults_yaml', 'DEFAULT_MAX_PLANNING_TIME_S',
+           'DEFAULT_MAX_PLANNING_MEMORY_MB', 'DEFAULT_MAX_PATH_POSES']
 
 
 class ParameterSpec(NamedTuple):
@@ -68,6 +69,13 @@ class ParameterSpec(NamedTuple):
 
 
 #: Core fields whose ROS name drops the unit suffix.
+#: The node's default time budget of a plan [s]: a robot waits at most this long for a path.
+DEFAULT_MAX_PLANNING_TIME_S = 5.0
+#: Default memory budget of one plan [MiB]: fits a small robot computer (2-4 GB RAM).
+DEFAULT_MAX_PLANNING_MEMORY_MB = 1024.0
+#: Default cap on the poses of a published Path.
+DEFAULT_MAX_PATH_POSES = 100_000
+
 _ROS_NAME_OF_CORE_FIELD = {
     'goal_tolerance_m': 'goal_tolerance',
     'start_escape_m': 'start_escape',
@@ -75,12 +83,25 @@ _ROS_NAME_OF_CORE_FIELD = {
 }
 
 
+#: ROS defaults and meanings that differ from the core's (the node bounds every plan).
+_ROS_OVERRIDES = {
+    'max_planning_time_s': dict(
+        default=DEFAULT_MAX_PLANNING_TIME_S,
+        description='time budget of the whole plan [s], every stage included, measured from '
+                    'the moment a worker starts it; a change applies to running plans too; '
+                    'when it runs out the best path so far is returned (status timeout), or '
+                    'an empty plan with code timeout if none was found yet; 0 is no budget'),
+}
+
+
 def _core_parameters() -> tuple[ParameterSpec, ...]:
     specs = []
     for field in CONFIG_FIELDS:
+        override = _ROS_OVERRIDES.get(field.name, {})
         specs.append(ParameterSpec(
             name=_ROS_NAME_OF_CORE_FIELD.get(field.name, field.name),
-            type=field.type, default=field.default, description=field.description,
+            type=field.type, default=override.get('default', field.default),
+            description=override.get('description', field.description),
             min=field.min, max=field.max, choices=field.choices,
             min_exclusive=field.min_exclusive, read_only=False, core_field=field.name))
     return tuple(specs)
@@ -98,6 +119,19 @@ _ROS_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('path_resolution', float, 0.0,
                   'spacing of the poses of the published Path [m]; 0 is the map resolution',
                   0.0, 100.0),
+    ParameterSpec('max_path_poses', int, DEFAULT_MAX_PATH_POSES,
+                  'most poses of a published Path: when path_resolution would give more, the '
+                  'spacing is widened to fit (logged, and noted in the reason)', 2, 10_000_000),
+    ParameterSpec('max_planning_memory_mb', float, DEFAULT_MAX_PLANNING_MEMORY_MB,
+                  'memory budget of one plan [MiB] (estimated up front: the map\'s node graph '
+                  'plus the plan\'s own arrays); a map or request over it is refused with the '
+                  'estimate (code memory_budget)', 1.0, 1e6),
+    ParameterSpec('planner_threads', int, 0,
+                  'planning workers, each plans one request at a time; 0 is the number of '
+                  'cores', 0, 64, read_only=True),
+    ParameterSpec('max_queued_plans', int, 16,
+                  'requests waiting for a worker (running ones not counted); one more is '
+                  'refused at once with code busy', 0, 1000, read_only=True),
     ParameterSpec('publish_pheromone', bool, False,
                   'publish the pheromone of the last plan on pheromone_topic (0..100)'),
     ParameterSpec('max_map_cells', int, DEFAULT_MAX_MAP_CELLS,
@@ -143,6 +177,39 @@ if len(PARAMETER_BY_NAME) != len(PARAMETERS):  # pragma: no cover - a table bug
     raise RuntimeError('duplicate parameter names in PARAMETERS')
 
 
+def validation_problems_for_set(current: Mapping[str, Any], offered: Mapping[str, Any],
+                                whole_set: Mapping[str, Any] | None = None) -> list[str]:
+    """
+    Return the problems of setting ``offered`` on top of ``current`` (empty when fine).
+
+    Parameters
+    ----------
+    current : mapping
+        The values in force.
+    offered : mapping
+        The values this call sets (one parameter of a non-atomic set, or the
+        whole of an atomic one).
+    whole_set : mapping, optional
+        Every value of the request ``offered`` belongs to.  The cross-field
+        rules are checked against the values the whole set leaves: ``current``
+        with each of its individually valid values applied, so a legal set
+        passes whatever its order, and every member of a set whose result
+        breaks a rule is refused with the same reason.
+
+    """
+    problems = [problem for name, value in offered.items()
+                if (problem := value_problem(name, value)) is not None]
+    if problems:
+        return problems
+    values = dict(current)
+    for name, value in (whole_set or {}).items():
+        if name in PARAMETER_BY_NAME and value_problem(name, value) is None \
+                and not PARAMETER_BY_NAME[name].read_only:
+            values[name] = value
+    values.update(offered)
+    return validation_problems(values)
+
+
 @dataclass(frozen=True)
 class PlannerSettings:
     """
@@ -164,6 +231,10 @@ class PlannerSettings:
         Whether the pheromone of each plan is published.
     max_map_cells : int
         Largest accepted map [cells].
+    max_path_poses : int
+        Most poses of a published Path.
+    max_planning_memory_mb : float
+        Memory budget of one plan [MiB].
     values : mapping
         Every parameter value by ROS name.
 
@@ -176,6 +247,8 @@ class PlannerSettings:
     path_resolution_m: float
     publish_pheromone: bool
     max_map_cells: int
+    max_path_poses: int
+    max_planning_memory_mb: float
     values: Mapping[str, Any]
 
     def map_key(self) -> tuple[float, int, bool]:
@@ -326,6 +399,8 @@ def settings_from_values(values: Mapping[str, Any]) -> PlannerSettings:
         path_resolution_m=float(merged['path_resolution']),
         publish_pheromone=bool(merged['publish_pheromone']),
         max_map_cells=int(merged['max_map_cells']),
+        max_path_poses=int(merged['max_path_poses']),
+        max_planning_memory_mb=float(merged['max_planning_memory_mb']),
         values=_FrozenDict(merged),
     )
 
