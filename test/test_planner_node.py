@@ -168,7 +168,7 @@ def test_failures_give_an_empty_plan_a_code_and_a_logged_reason(session, start, 
     assert diag is not None and diag['status'] == code, diag
     for word in words:
         assert word in diag['reason']
-    assert diag['_level'] == 2   # DiagnosticStatus.ERROR
+    assert diag['_level'] == 1   # WARN: a refused request, not an error state (issue 11)
     assert session.node.wait_for_log(f'no plan ({code})', 5.0, after=mark)
 
 

@@ -2,7 +2,7 @@
 Bad ``make_plan`` requests to the running planner node (issue 6, item 3).
 
 Every bad request must get an empty plan and its own reason, in the node's
-log and on ``/diagnostics`` (status = the failure code, level ERROR); none
+log and on ``/diagnostics`` (status = the failure code, level WARN); none
 may crash the node, and a good request must still be served afterwards.
 """
 
@@ -63,7 +63,7 @@ def _refused(session, start, goal, tolerance=0.0):
     path, diag = session.ros.make_plan(start, goal, tolerance, timeout_s=20.0)
     assert len(path.poses) == 0, path_xy(path)
     assert diag is not None, 'no /diagnostics after the request'
-    assert diag['_level'] == 2  # ERROR
+    assert diag['_level'] == 1  # WARN: a refused request, not an error state (issue 11)
     assert diag['poses'] == '0'
     assert diag['reason'] and diag['_message'] == diag['reason']
     line = f"make_plan: no plan ({diag['status']}): {diag['reason']}"
