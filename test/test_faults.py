@@ -144,12 +144,6 @@ def test_sigterm_during_unbounded_plan_exits_promptly(tmp_path):
     assert 'Traceback' not in log
 
 
-# Known, not strict: the line comes from rclpy's executor sending the cancelled
-# answer on a service being torn down, and only in some runs; the exit is still
-# prompt and clean (test_sigterm_during_unbounded_plan_exits_promptly).
-@pytest.mark.xfail(strict=False, reason='known: a plan stopped by SIGTERM can leave "The '
-                   'following exception was never retrieved: cannot use Destroyable ..." on '
-                   'stderr (rclpy executor, intermittent)')
 def test_sigterm_during_plan_leaves_no_error_output(tmp_path):
     # The line does not come every time (a race with the shutdown): three tries.
     for attempt in range(3):
@@ -310,14 +304,13 @@ def test_time_budget_honoured_under_load(tmp_path):
         times = [float(d['planning_time_s']) for d in diags]
         assert all(d['status'] == 'timeout' for d in diags), [d['status'] for d in diags]
         assert all('max_planning_time' in d['reason'] for d in diags)
-        # The budget bounds the colony; A* and the final smoothing always run to the end
-        # (a plan returns A*'s path at least), so on a loaded machine the total may exceed
-        # the budget by their time, and by nothing else.
+        # The budget bounds the whole plan (issue 14); today's final smoothing does not poll,
+        # so on a loaded machine the total may exceed the budget by its time, and nothing else.
         split = [(float(d['time_astar_s']), float(d['time_colony_s']),
                   float(d['time_smoothing_s'])) for d in diags]
         for total, (t_astar, t_colony, t_smooth) in zip(times, split):
             assert t_colony <= max(budget - t_astar, 0.0) + margin, (t_astar, t_colony)
-            assert total <= max(budget, t_astar) + t_smooth + margin, (total, t_astar, t_smooth)
-        # Plans run one at a time: an answer may wait for the two other clients' plans.
+            assert total <= budget + t_smooth + margin, (total, t_astar, t_smooth)
+        # The plans run on the workers (2 cores here): an answer may wait for the others.
         assert max(latencies) <= len(clients) * max(times) + 1.0, (latencies, times)
         assert 'Traceback' not in sess.node.log()

@@ -126,6 +126,7 @@ from rclpy.signals import SignalHandlerOptions
 from aaco_planner.core.budget import estimate_plan_memory_mb
 
 from aaco_planner.core.errors import GoalOutsideMapError
+from aaco_planner.core.errors import InvalidConfigError
 from aaco_planner.core.errors import InvalidMapError
 from aaco_planner.core.errors import PlanningCancelledError
 from aaco_planner.core.errors import PlanningError
@@ -290,6 +291,8 @@ class _Request:
     cancel_code: str | None = None
     #: The parameter snapshot the plan runs with (taken when a worker starts it).
     settings: PlannerSettings | None = None
+    #: ``time.perf_counter()`` when a worker started the plan (None while queued).
+    started: float | None = None
 
 
 def _qos(depth: int, transient_local: bool) -> QoSProfile:
@@ -341,6 +344,7 @@ class AacoPlannerNode(Node):
         # The parameters of the set request being served (non-atomic sets offer them one by
         # one; the cross-field rules look at what the whole set leaves).
         self._set_request = threading.local()
+        self._settings_pending = False
         self._declaring = True
         # The validator goes in before the declarations, so bad start-up values are refused.
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -465,13 +469,13 @@ class AacoPlannerNode(Node):
                         return original(request, response)
                     finally:
                         self._set_request.values = None
+                        self._settings_after_set()
                 service.callback = callback
 
     def _parameters_changed(self, parameters: list) -> None:
         if self._declaring or not any(p.name in PARAMETER_BY_NAME for p in parameters):
             return
         old = self._settings
-        self._settings = settings_from_values(self._parameter_values())
         changed = [p for p in parameters
                    if p.name in PARAMETER_BY_NAME and old.values[p.name] != p.value]
         if changed:
@@ -480,6 +484,30 @@ class AacoPlannerNode(Node):
                        'next plan' if any(p.name == 'max_planning_time' for p in changed)
                        else 'they apply to the next plan')
             self.get_logger().info(f'parameters set: {changes}; {applies}')
+        try:
+            self._settings = settings_from_values(self._parameter_values())
+        except InvalidConfigError:
+            # The middle of a non-atomic set (its members arrive one by one): the set was
+            # validated as a whole, so the snapshot is taken once its last member is in.
+            self._settings_pending = True
+            return
+        self._settings_pending = False
+        self._rebuild_if_needed(old)
+
+    def _settings_after_set(self) -> None:
+        if not self._settings_pending:
+            return
+        old = self._settings
+        try:
+            self._settings = settings_from_values(self._parameter_values())
+        except InvalidConfigError as exc:  # pragma: no cover - the set validation prevents it
+            self.get_logger().error(f'the parameters break a rule after a set: {exc}; plans '
+                                    'keep the previous settings')
+            return
+        self._settings_pending = False
+        self._rebuild_if_needed(old)
+
+    def _rebuild_if_needed(self, old: PlannerSettings) -> None:
         if old.map_key() != self._settings.map_key() and self._map_state is not None:
             # Re-inflate in the map group, not in the parameter service's callback.
             if self._rebuild_timer is None:
@@ -635,7 +663,8 @@ class AacoPlannerNode(Node):
                 self._served += 1
         if not self._quiet.is_set():
             try:
-                self._report(outcome, request.settings or self._settings, request.source)
+                self._report(outcome, request.settings or self._settings, request.source,
+                             (request.started or time.perf_counter()) - request.received)
                 if request.source == 'goal_pose':
                     if outcome.code != 'superseded':  # the newer goal's plan answers instead
                         self._plan_pub.publish(outcome.path)
@@ -746,7 +775,8 @@ class AacoPlannerNode(Node):
             raise InvalidRequestError(str(exc)) from None
 
     def _plan(self, request: _Request) -> PlanOutcome:
-        started = request.received
+        # planning_time_s counts from here (the budget does too); the wait is reported apart.
+        started = request.started = time.perf_counter()
         # The snapshot this plan runs with: parameters and map as they are now.
         settings = request.settings = self._settings
         state = None
@@ -788,7 +818,7 @@ class AacoPlannerNode(Node):
 
     def _plan_or_raise(self, state: _MapState | None, settings: PlannerSettings,
                        request: _Request, should_stop) -> PlanOutcome:
-        started = request.received
+        started = request.started
         goal, start, tolerance_m = request.goal, request.start, request.tolerance_m
         if state is None:
             raise NoMapError(f'no map received yet on {self._map_sub.topic_name}')
@@ -877,7 +907,8 @@ class AacoPlannerNode(Node):
         # Read on every look: a max_planning_time set while a plan runs applies to it.
         return self._settings.config.max_planning_time_s
 
-    def _report(self, outcome: PlanOutcome, settings: PlannerSettings, source: str) -> None:
+    def _report(self, outcome: PlanOutcome, settings: PlannerSettings, source: str,
+                wait_s: float = 0.0) -> None:
         result = outcome.result
         iterations = result.iterations if result is not None else 0
         iterations_run = result.iterations_run if result is not None else 0
@@ -910,6 +941,7 @@ class AacoPlannerNode(Node):
             'request': source,
             'algorithm': settings.config.algorithm,
             'planning_time_s': f'{outcome.time_s:.6f}',
+            'queue_wait_s': f'{wait_s:.6f}',
             **{name: f'{getattr(result, name):.6f}' if result is not None else '0'
                for name in ('time_astar_s', 'time_colony_s', 'time_smoothing_s')},
             'length_m': f'{outcome.length_m:.6f}',
