@@ -69,13 +69,34 @@ def _turtlebot3():
     return msg, inflate(grid_from_occupancy_grid(msg), 0.3)
 
 
+def _largest_region(free_mask: np.ndarray) -> np.ndarray:
+    """Return the (row, col) cells of the largest 4-connected free region (a plain BFS)."""
+    import collections
+
+    seen = np.zeros(free_mask.shape, dtype=bool)
+    best: list = []
+    height, width = free_mask.shape
+    for r0, c0 in np.argwhere(free_mask):
+        if seen[r0, c0]:
+            continue
+        region, todo = [], collections.deque([(int(r0), int(c0))])
+        seen[r0, c0] = True
+        while todo:
+            r, c = todo.popleft()
+            region.append((r, c))
+            for rr, cc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+                if 0 <= rr < height and 0 <= cc < width and free_mask[rr, cc] \
+                        and not seen[rr, cc]:
+                    seen[rr, cc] = True
+                    todo.append((rr, cc))
+        if len(region) > len(best):
+            best = region
+    return np.array(best)
+
+
 def _free_pairs(grid, count: int, seed: int):
     """Return far-apart free (start, goal) world pairs, all in the largest free region."""
-    from scipy import ndimage
-
-    labels, _ = ndimage.label(~grid.blocked)
-    biggest = np.argmax(np.bincount(labels.ravel())[1:]) + 1
-    free = np.argwhere(labels == biggest)
+    free = _largest_region(~grid.blocked)
     rng = np.random.default_rng(seed)
     pairs = []
     while len(pairs) < count:
@@ -90,6 +111,7 @@ def _many_clients(sess, pairs_per_client, timeout_s: float):
     from nav_msgs.srv import GetPlan
 
     ros = sess.ros
+    # Default client QoS (depth 10), as an outside client has.
     clients = [ros.node.create_client(GetPlan, 'make_plan') for _ in pairs_per_client]
     for client in clients:
         assert client.wait_for_service(timeout_sec=20.0)

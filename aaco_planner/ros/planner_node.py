@@ -164,6 +164,9 @@ STATUS_DIAGNOSTIC_NAME = 'aaco_planner: planner'
 STATUS_PERIOD_S = 1.0
 #: Depth of the make_plan service queue: deeper than any burst the queue refuses.
 SERVICE_DEPTH = 1000
+#: Least time between two make_plan answers [s] (see AacoPlannerNode._pace_reply): at most
+#: 100 answers per second, far above what the planner serves.
+REPLY_SPACING_S = 0.01
 #: Depth of the goal_pose subscription (each goal is taken at once; the newest supersedes).
 GOAL_DEPTH = 100
 #: On SIGINT/SIGTERM: how long running plans get to stop before their callers are answered
@@ -336,6 +339,8 @@ class AacoPlannerNode(Node):
         self._finish_lock = threading.Lock()
         self._served = self._refused = self._open_calls = 0
         self._last_summary = 'none yet'
+        self._reply_lock = threading.Lock()
+        self._last_reply = 0.0
         # Set on shutdown: no request is taken any more and running plans stop.
         self._closing = threading.Event()
         # Set just before the node is destroyed: nothing is logged or published after it.
@@ -733,10 +738,21 @@ class AacoPlannerNode(Node):
             # The worker (or cancel_all on shutdown) answers; the plan's budget bounds the wait.
             job.done.wait()
             response.plan = job.outcome.path
+            self._pace_reply()
             return response
         finally:
             with self._finish_lock:
                 self._open_calls -= 1
+
+    def _pace_reply(self) -> None:
+        # Every client's response reader receives every response (and drops the others'):
+        # a burst of answers can overflow a default-depth (10) reader before its client takes
+        # its own.  Spacing the answers lets the clients drain their readers.
+        with self._reply_lock:
+            wait = self._last_reply + REPLY_SPACING_S - time.monotonic()
+            if wait > 0.0:
+                time.sleep(wait)
+            self._last_reply = time.monotonic()
 
     def _publish_status(self) -> None:
         """Publish the planner's state on /diagnostics (1 Hz, like diagnostic_updater)."""
