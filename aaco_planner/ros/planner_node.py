@@ -164,6 +164,8 @@ STATUS_DIAGNOSTIC_NAME = 'aaco_planner: planner'
 STATUS_PERIOD_S = 1.0
 #: Depth of the make_plan service queue: deeper than any burst the queue refuses.
 SERVICE_DEPTH = 1000
+#: How far a plan may overrun max_planning_time before its caller is answered anyway [s].
+OVERRUN_GRACE_S = 0.3
 #: Least time between two make_plan answers [s] (see AacoPlannerNode._pace_reply): at most
 #: 100 answers per second, far above what the planner serves.
 REPLY_SPACING_S = 0.01
@@ -735,14 +737,32 @@ class AacoPlannerNode(Node):
         try:
             job = _Request('make_plan', request.goal, request.start, float(request.tolerance))
             self._submit(job)
-            # The worker (or cancel_all on shutdown) answers; the plan's budget bounds the wait.
-            job.done.wait()
+            # The worker (or cancel_all on shutdown) answers; the watchdog bounds the wait.
+            while not job.done.wait(0.05):
+                self._watchdog(job)
             response.plan = job.outcome.path
             self._pace_reply()
             return response
         finally:
             with self._finish_lock:
                 self._open_calls -= 1
+
+    def _watchdog(self, request: _Request) -> None:
+        """Answer a plan that overruns its budget by more than OVERRUN_GRACE_S (timeout)."""
+        started = request.started
+        budget = self._current_budget_s()
+        if started is None or budget <= 0.0:
+            return
+        overrun = time.perf_counter() - started - budget
+        if overrun <= OVERRUN_GRACE_S:
+            return
+        # A stage that does not poll the stop flag: the caller is answered now, the worker
+        # stops at its next poll and its late result is dropped.
+        request.cancel_code = request.cancel_code or 'timeout'
+        self._finish(request, self._failure(
+            None, 'timeout', f'max_planning_time = {budget:g} s ran out and the plan did not '
+            f'stop within {OVERRUN_GRACE_S:g} s (a stage that does not poll the stop flag); '
+            'answered without it', started))
 
     def _pace_reply(self) -> None:
         # Every client's response reader receives every response (and drops the others'):
@@ -805,8 +825,9 @@ class AacoPlannerNode(Node):
             outcome = self._plan_or_raise(state, settings, request, should_stop)
         except PlanningCancelledError as exc:
             code = request.cancel_code or 'cancelled'
-            reason = ('superseded by a newer goal_pose' if code == 'superseded'
-                      else f'{exc} (the node is shutting down)')
+            reason = {'superseded': 'superseded by a newer goal_pose',
+                      'timeout': f'{exc}: max_planning_time ran out'}.get(
+                          code, f'{exc} (the node is shutting down)')
             outcome = self._failure(state, code, reason, started)
         except (PlanningError, ValueError) as exc:
             code = getattr(exc, 'code', 'invalid_request')
