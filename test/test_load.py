@@ -1,20 +1,27 @@
 """
-Fleet load test (issue 6, item 6): 8 client processes x 100 ``make_plan`` requests.
+Fleet load benchmark (issues 6 and 11): 8 client processes x 100 ``make_plan`` requests.
 
 The planner node runs on the bundled Nav2 warehouse map (1006 x 1674 cells at
-0.03 m) with a fast profile (``downsample_factor`` 5, a 1 s budget), while
-``map_publisher --period 1`` republishes the map every second.  Every request
-must be answered, the answers that carry a path must be clear on the inflated
-map, and the node's resident memory must grow by less than 10 % between the
-warm-up (the first 10 % of the requests) and the end.  Latency percentiles
-are printed and, with ``AACO_LOAD_REPORT=path.json``, written as JSON.
+0.03 m) at full resolution (a 1 s budget), while ``map_publisher --period 1``
+republishes the map every second.  The same run is made with 1 and with 2
+planning workers (``planner_threads``).  Every request must be answered, each
+answer that carries a path must end at its own goal (nothing lost or mixed
+up) and be clear on the inflated map, and the node's resident memory must
+grow by less than 10 % between the warm-up (10-20 % of the requests) and the
+end.  The issue-11 targets (throughput with 2 workers >= 1.6 x with 1, p99
+latency <= 3 x the median) are checked when ``AACO_LOAD_TARGETS=1`` (the
+default at full size).  The results go to ``benchmarks/results/load.md``
+(``AACO_LOAD_MD`` names another file) and, with ``AACO_LOAD_REPORT=path.json``,
+to JSON.
 
 Marked ``load`` and ``slow`` (outside the default run)::
 
     pytest -m load test/test_load.py -s
 
-``AACO_LOAD_CLIENTS`` and ``AACO_LOAD_REQUESTS`` shrink it for a quick try.
-This file is also the client program: ``python test_load.py --client ...``.
+``AACO_LOAD_CLIENTS`` and ``AACO_LOAD_REQUESTS`` shrink it for a quick try
+(targets are then off unless ``AACO_LOAD_TARGETS=1``); ``AACO_LOAD_BUDGET_S``
+sets ``max_planning_time`` (default 1.0).  This file is also the
+client program: ``python test_load.py --client ...``.
 """
 
 from __future__ import annotations
@@ -34,7 +41,11 @@ import pytest
 
 CLIENTS = int(os.environ.get('AACO_LOAD_CLIENTS', '8'))
 REQUESTS = int(os.environ.get('AACO_LOAD_REQUESTS', '100'))
-PARAMETERS = {'downsample_factor': 5, 'max_planning_time': 1.0, 'seed': 1}
+#: ``AACO_LOAD_BUDGET_S`` widens the budget for a run on a slow engine.
+PARAMETERS = {'max_planning_time': float(os.environ.get('AACO_LOAD_BUDGET_S', '1.0')), 'seed': 1}
+WORKERS = (1, 2)
+FULL_SIZE = CLIENTS >= 8 and REQUESTS >= 100
+CHECK_TARGETS = os.environ.get('AACO_LOAD_TARGETS', '1' if FULL_SIZE else '0') == '1'
 #: Seconds one request may wait: all other clients' plans may be queued before it.
 REQUEST_TIMEOUT_S = 120.0
 
@@ -129,11 +140,13 @@ def _clear(poses, grid) -> bool:
     return path_is_clear_on(path, occupancy_grid_from_grid(grid, 'map'))
 
 
-def test_fleet_load(tmp_path):
-    msg, grid = _warehouse()
+def _run(tmp_path: Path, msg, grid, workers: int) -> dict:
+    """One load run with ``workers`` planning workers; return its report."""
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    parameters = {**PARAMETERS, 'planner_threads': workers}
     domain = fresh_domain_id()
     env = ros_env(domain)
-    node = PlannerProcess(tmp_path / 'planner.log', domain, PARAMETERS)
+    node = PlannerProcess(tmp_path / 'planner.log', domain, parameters)
     ros = RosSide(domain)
     publisher_log = open(tmp_path / 'map_publisher.log', 'wb')
     publisher = subprocess.Popen(
@@ -142,6 +155,7 @@ def test_fleet_load(tmp_path):
     clients = []
     samples = []  # (time, plans answered so far, VmRSS KiB)
     stop = threading.Event()
+    pairs = [_pairs(grid, REQUESTS, 100 + index) for index in range(CLIENTS)]
 
     def sample() -> None:
         while not stop.wait(0.5):
@@ -159,7 +173,7 @@ def test_fleet_load(tmp_path):
         started = time.monotonic()
         for index in range(CLIENTS):
             pairs_file = tmp_path / f'pairs{index}.json'
-            pairs_file.write_text(json.dumps(_pairs(grid, REQUESTS, 100 + index)))
+            pairs_file.write_text(json.dumps(pairs[index]))
             clients.append(subprocess.Popen(
                 [sys.executable, __file__, '--client', '--index', str(index),
                  '--pairs', str(pairs_file), '--out', str(tmp_path / f'out{index}.json')],
@@ -187,27 +201,35 @@ def test_fleet_load(tmp_path):
         code = node.stop()
         ros.close()
     assert code == 0
-    planned = node.log().count('make_plan: ')
+    log = node.log()
+    planned = log.count('make_plan: plan found') + log.count('make_plan: planning time ran') \
+        + log.count('make_plan: no plan')
     records = [r for i in range(CLIENTS)
                for r in json.loads((tmp_path / f'out{i}.json').read_text())]
     assert len(records) == CLIENTS * REQUESTS
     assert all(r['answered'] for r in records)
     # Every answer came from this node (a foreign server in the domain would answer too).
     assert planned == len(records), (planned, len(records))
-    with_path = [r for r in records if r['poses']]
+    goals = [goal for i in range(CLIENTS) for _, goal in pairs[i]]
+    with_path = [(r, goal) for r, goal in zip(records, goals) if r['poses']]
+    # Nothing mixed up: each path ends exactly at its own request's goal.
+    mixed = [goal for r, goal in with_path
+             if np.hypot(r['poses'][-1][0] - goal[0], r['poses'][-1][1] - goal[1]) > 1e-6]
+    assert not mixed, mixed[:5]
     assert len(with_path) >= 0.9 * len(records)  # the rest: pairs in closed-off rooms
-    assert all(_clear(r['poses'], grid) for r in with_path)
+    assert all(_clear(r['poses'], grid) for r, _ in with_path)
     latencies = np.array([r['latency_s'] for r in records])
     # RSS moves with each plan's temporary arrays: compare medians of two windows, the
     # warm-up one (10 % .. 20 % of the requests answered) and the last 10 %.
     total = len(records)
     warm_window = [rss for _, count, rss in samples if 0.1 * total <= count < 0.2 * total]
     end_window = [rss for _, count, rss in samples if count >= 0.9 * total] + [final_rss]
-    warm, end = float(np.median(warm_window)), float(np.median(end_window))
+    warm = float(np.median(warm_window)) if warm_window else float(samples[0][2])
+    end = float(np.median(end_window))
     growth = (end - warm) / warm
-    report = {
-        'clients': CLIENTS, 'requests_per_client': REQUESTS, 'answered': len(records),
-        'with_path': len(with_path), 'wall_s': round(wall_s, 1),
+    return {
+        'workers': workers, 'clients': CLIENTS, 'requests_per_client': REQUESTS,
+        'answered': len(records), 'with_path': len(with_path), 'wall_s': round(wall_s, 1),
         'throughput_per_s': round(len(records) / wall_s, 2),
         'latency_s': {name: round(float(np.percentile(latencies, q)), 3) for name, q in
                       (('p50', 50), ('p90', 90), ('p99', 99), ('max', 100))},
@@ -215,14 +237,79 @@ def test_fleet_load(tmp_path):
         'rss_final_mib': round(final_rss / 1024, 1),
         'rss_peak_mib': round(max(s[2] for s in samples) / 1024, 1),
         'rss_growth_percent': round(100 * growth, 2), 'maps_received': inflated_count,
-        'parameters': PARAMETERS, 'machine': f'{platform.machine()}, {os.cpu_count()} cores',
+        'parameters': parameters, 'machine': f'{platform.machine()}, {os.cpu_count()} cores',
         'python': platform.python_version(), 'numpy': np.__version__,
+        'rss_samples_s_plans_mib': [[round(t - started, 1), count, round(rss / 1024, 1)]
+                                    for t, count, rss in samples],
     }
-    print('\nload:', json.dumps(report))
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True,
+                              text=True, cwd=Path(__file__).parent, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return 'unknown'
+
+
+def _markdown(reports: list[dict]) -> str:
+    one, two = reports[0], reports[-1]
+    ratio = two['throughput_per_s'] / one['throughput_per_s']
+    lines = [
+        '# Fleet load benchmark (issues 6 and 11)', '',
+        'Written by `test/test_load.py::test_fleet_load` '
+        '(`pytest -m load test/test_load.py -s`).', '',
+        '## Set-up', '',
+        f'- The planner node (a subprocess, own ROS_DOMAIN_ID, LOCALHOST discovery) on the '
+        f'bundled Nav2 warehouse map, 1006 x 1674 cells at 0.03 m, full resolution, parameters '
+        f'{PARAMETERS} plus `planner_threads` 1, then 2.',
+        '- `map_publisher --period 1.0` republishes the map every second.',
+        f'- {one["clients"]} client processes x {one["requests_per_client"]} `make_plan` '
+        'requests each, one after the other (random free pairs, seeded per client).',
+        '- Node VmRSS sampled every 0.5 s.',
+        f'- Commit {_commit()}, {one["machine"]}, Python {one["python"]}, numpy '
+        f'{one["numpy"]}; one run each; timings on a shared machine are noisy.', '',
+        '## Result', '',
+        '| workers | answered | with path | wall [s] | throughput [1/s] | p50 [s] | p90 [s] '
+        '| p99 [s] | max [s] | RSS warm / end / peak [MiB] | RSS growth |',
+        '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
+    for r in reports:
+        lat = r['latency_s']
+        lines.append(
+            f'| {r["workers"]} | {r["answered"]} | {r["with_path"]} | {r["wall_s"]} | '
+            f'{r["throughput_per_s"]} | {lat["p50"]} | {lat["p90"]} | {lat["p99"]} | '
+            f'{lat["max"]} | {r["rss_warm_median_mib"]} / {r["rss_end_median_mib"]} / '
+            f'{r["rss_peak_mib"]} | {r["rss_growth_percent"]} % |')
+    p99_ratio = two['latency_s']['p99'] / max(two['latency_s']['p50'], 1e-9)
+    lines += ['', '## Targets (issue 11)', '',
+              f'- throughput 2 workers / 1 worker: {ratio:.2f} (target >= 1.6)',
+              f'- p99 / median latency with 2 workers: {p99_ratio:.2f} (target <= 3)',
+              f'- RSS growth first tenth to last: {one["rss_growth_percent"]} % and '
+              f'{two["rss_growth_percent"]} % (target < 10 %)',
+              '- all answered, none mixed up: checked by the test (each path ends at its own '
+              'goal)']
+    if not CHECK_TARGETS:
+        lines += ['', f'A reduced run ({one["clients"]} x {one["requests_per_client"]}): the '
+                  'targets are not evaluated by the test at this size; the full run is '
+                  '8 x 100 with the compiled engine.']
+    return '\n'.join(lines) + '\n'
+
+
+def test_fleet_load(tmp_path):
+    msg, grid = _warehouse()
+    reports = [_run(tmp_path / f'workers{w}', msg, grid, w) for w in WORKERS]
+    for report in reports:
+        print('\nload:', json.dumps({k: v for k, v in report.items()
+                                     if k != 'rss_samples_s_plans_mib'}))
     if os.environ.get('AACO_LOAD_REPORT'):
-        series = [[round(t - started, 1), count, round(rss / 1024, 1)]
-                  for t, count, rss in samples]
-        Path(os.environ['AACO_LOAD_REPORT']).write_text(
-            json.dumps({**report, 'rss_samples_s_plans_mib': series}, indent=1))
-    assert inflated_count >= wall_s * 0.5  # the map really was republished every second
-    assert growth < 0.10, report
+        Path(os.environ['AACO_LOAD_REPORT']).write_text(json.dumps(reports, indent=1))
+    out = Path(os.environ.get('AACO_LOAD_MD', Path(__file__).resolve().parents[1]
+                              / 'benchmarks' / 'results' / 'load.md'))
+    out.write_text(_markdown(reports))
+    for report in reports:
+        assert report['maps_received'] >= report['wall_s'] * 0.5  # republished every second
+        assert report['rss_growth_percent'] < 10.0, report
+    if CHECK_TARGETS:
+        one, two = reports
+        assert two['throughput_per_s'] >= 1.6 * one['throughput_per_s'], (one, two)
+        assert two['latency_s']['p99'] <= 3.0 * two['latency_s']['p50'], two
