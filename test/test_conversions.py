@@ -203,3 +203,44 @@ def test_coarse_pheromone_gets_a_coarse_resolution():
     assert math.isclose(msg.info.resolution, 0.3, rel_tol=1e-6)
     with pytest.raises(ValueError, match='does not match'):
         pheromone_grid(np.ones((2, 5)), grid, 'map')
+
+
+def test_pose_count_matches_the_built_path():
+    from aaco_planner.ros.conversions import path_pose_count
+
+    points = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 2.5]])
+    for resolution in (0.07, 0.1, 0.5, 3.0):
+        built = path_from_waypoints(points, 'map', resolution_m=resolution)
+        assert path_pose_count(points, resolution) == len(built.poses), resolution
+
+
+def test_pose_cap_widens_the_spacing_and_keeps_the_waypoints():
+    from aaco_planner.ros.conversions import path_pose_count
+    from aaco_planner.ros.conversions import spacing_for_pose_cap
+
+    points = np.array([[0.0, 0.0], [7.8, 0.0], [7.8, 3.0]])
+    assert spacing_for_pose_cap(points, 0.1, 1000) == 0.1  # fits: unchanged
+    spacing = spacing_for_pose_cap(points, 1e-6, 100_000)
+    assert spacing > 1e-6
+    assert path_pose_count(points, spacing) <= 100_000
+    path = path_from_waypoints(points, 'map', resolution_m=spacing)
+    xy = np.array([(p.pose.position.x, p.pose.position.y) for p in path.poses])
+    assert any(np.allclose(row, (7.8, 0.0)) for row in xy)  # the corner is still a pose
+    # Only waypoints beyond the cap cannot be fitted.
+    assert spacing_for_pose_cap(np.column_stack([np.arange(10.0), np.zeros(10)]), 0.1, 5) \
+        is None
+
+
+@pytest.mark.parametrize('resolution, origin', [(1e-45, (0.0, 0.0)), (3e38, (0.0, 0.0)),
+                                                (0.05, (1e308, 0.0)), (0.05, (0.0, -2e7))])
+def test_maps_outside_physical_bounds_are_refused(resolution, origin):
+    msg = OccupancyGrid()
+    msg.header.frame_id = 'map'
+    msg.info.width, msg.info.height = 4, 3
+    msg.info.resolution = resolution
+    msg.info.origin.position.x, msg.info.origin.position.y = origin
+    msg.info.origin.orientation.w = 1.0
+    msg.data = [0] * 12
+    with pytest.raises(InvalidMapError, match='physical bounds') as info:
+        grid_from_occupancy_grid(msg)
+    assert len(str(info.value)) < 200  # no 300-digit numbers

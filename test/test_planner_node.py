@@ -334,3 +334,14 @@ def test_publish_pheromone_sends_the_last_plans_pheromone(session, params):
     assert (msg.info.width, msg.info.height) == (60, 40)
     assert values.min() >= 0 and values.max() == 100
     assert msg.header.frame_id == 'map'
+
+
+def test_core_cells_are_labelled_with_row_col_and_metres():
+    from aaco_planner.core.grid import GridMap
+    from aaco_planner.ros.planner_node import _label_cells
+
+    grid = GridMap(np.zeros((500, 300), dtype=bool), 0.01, origin_x_m=1.155, origin_y_m=-5.95)
+    text = _label_cells('start moved to free cell (444, 205); no path from cell (row 1, col 2)',
+                        grid)
+    assert 'cell (row 444, col 205) at (x 3.21, y -1.50) m' in text
+    assert 'cell (row 1, col 2) at (x 1.18, y -5.9' in text  # -5.935: rounding either way
