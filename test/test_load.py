@@ -290,8 +290,9 @@ def _markdown(reports: list[dict]) -> str:
               'goal)']
     if not CHECK_TARGETS:
         lines += ['', f'A reduced run ({one["clients"]} x {one["requests_per_client"]}): the '
-                  'targets are not evaluated by the test at this size; the full run is '
-                  '8 x 100 with the compiled engine.']
+                  'targets are not evaluated by the test at this size (and the RSS growth '
+                  'compares with the idle node: a reduced run has no warm-up window); the '
+                  'full run is 8 x 100 with the compiled engine.']
     return '\n'.join(lines) + '\n'
 
 
@@ -308,7 +309,8 @@ def test_fleet_load(tmp_path):
     out.write_text(_markdown(reports))
     for report in reports:
         assert report['maps_received'] >= report['wall_s'] * 0.5  # republished every second
-        assert report['rss_growth_percent'] < 10.0, report
+        if FULL_SIZE:  # a reduced run has no warm-up window: the idle node is the baseline
+            assert report['rss_growth_percent'] < 10.0, report
     if CHECK_TARGETS:
         one, two = reports
         assert two['throughput_per_s'] >= 1.6 * one['throughput_per_s'], (one, two)
