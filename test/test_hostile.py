@@ -372,20 +372,22 @@ def test_goal_flood_every_goal_answered_or_logged_superseded(tmp_path):
         start = PoseWithCovarianceStamped()
         start.header.frame_id = 'map'
         start.pose.pose = pose(0.55, 5.05).pose
+        mark = sess.log_mark()
         topics.start_pub.publish(start)
-        assert sess.node.wait_for_log('start pose', 10.0)
+        assert sess.node.wait_for_log('start pose (0.550, 5.050) m', 10.0, after=mark)
         for k in range(100):
             topics.goal_pub.publish(pose(9.55, 0.55 + 0.09 * k))
             time.sleep(0.01)
         last_goal = (9.55, 0.55 + 0.09 * 99)
 
         def outcomes() -> int:
-            log = sess.node.log()
-            return (log.count('goal_pose: no plan (superseded)')
-                    + log.count('goal_pose: plan found')
-                    + log.count('goal_pose: planning time ran out'))
+            return sess.node.log()[mark:].count('goal_pose: ')  # one line per answer
 
         assert ros.wait_until(lambda: outcomes() == 100, 1.0 + SLACK_S), outcomes()
+        log = sess.node.log()[mark:]
+        answered = (log.count('goal_pose: plan found')
+                    + log.count('goal_pose: planning time ran out'))
+        assert log.count('goal_pose: no plan (superseded)') + answered == 100, log
         assert ros.wait_until(lambda: any(_ends_at(p, last_goal, 1e-6)
                                           for p in topics.plans), 10.0)
         # Only the newest goal's plan is published (superseded ones are not).
