@@ -292,7 +292,6 @@ def test_tiny_path_resolution_is_capped_not_exhausting_memory(tmp_path):
         assert 'MemoryError' not in sess.node.log()
 
 
-@pytest.mark.slow
 def test_8000_x_8000_map_is_refused_with_the_estimate(tmp_path):
     with Session(tmp_path / 'planner.log') as sess:
         ros = sess.ros

@@ -315,3 +315,40 @@ def test_fleet_load(tmp_path):
         one, two = reports
         assert two['throughput_per_s'] >= 1.6 * one['throughput_per_s'], (one, two)
         assert two['latency_s']['p99'] <= 3.0 * two['latency_s']['p50'], two
+
+
+def test_sigterm_during_full_load_answers_every_waiting_caller(tmp_path):
+    """SIGTERM while 8 callers wait on the warehouse: exit 0 within 1 s, every caller answered."""
+    import signal
+
+    from nav_msgs.srv import GetPlan
+    from reliability_ros import pose
+
+    msg, grid = _warehouse()
+    domain = fresh_domain_id()
+    node = PlannerProcess(tmp_path / 'planner.log', domain,
+                          {**PARAMETERS, 'planner_threads': 2})
+    ros = RosSide(domain)
+    try:
+        node.wait_ready()
+        ros.publish_and_wait_inflated(msg, timeout_s=60.0)
+        clients = [ros.node.create_client(GetPlan, 'make_plan') for _ in range(8)]
+        for client in clients:
+            assert client.wait_for_service(timeout_sec=20.0)
+        futures = [ros.make_plan_async(pose(*start), pose(*goal), client=client)
+                   for client, (start, goal) in zip(clients, _pairs(grid, 8, 7))]
+        time.sleep(1.0)  # two plans run, the others wait
+        sent = time.monotonic()
+        node.proc.send_signal(signal.SIGTERM)
+        code = node.proc.wait(timeout=20.0)
+        exit_s = time.monotonic() - sent
+        assert ros.wait_until(lambda: all(f.done() for f in futures), 3.0)
+    finally:
+        node.stop()
+        ros.close()
+    log = node.log()
+    assert code == 0, log
+    assert exit_s < 1.0 + 1.0, exit_s  # the target is 1 s; the margin is a loaded 2-core CI
+    assert log.count('make_plan: ') == 8, log  # one answer (logged) per caller
+    for bad in ('Traceback', 'Failed to publish log message', 'Destroyable'):
+        assert bad not in log, log
