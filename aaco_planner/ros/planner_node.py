@@ -656,6 +656,8 @@ class AacoPlannerNode(Node):
                 with self._queue_cv:
                     self._running.discard(request)
             self._finish(request, outcome)
+            del outcome
+            _release_memory()
 
     def _finish(self, request: _Request, outcome: PlanOutcome) -> None:
         """Answer ``request`` once: report, publish, wake its caller (a late answer is dropped)."""
@@ -994,6 +996,26 @@ class AacoPlannerNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics_pub.publish(array)
+
+
+def _release_memory() -> None:
+    """Give the freed heap of a plan back to the system (glibc keeps it otherwise)."""
+    if _LIBC is not None:
+        _LIBC.malloc_trim(0)
+
+
+def _load_libc():
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL('libc.so.6')
+        libc.malloc_trim.argtypes = [ctypes.c_size_t]
+        return libc
+    except (OSError, AttributeError):  # not glibc: nothing to trim
+        return None
+
+
+_LIBC = _load_libc()
 
 
 def _free_cells(grid: GridMap) -> int:
