@@ -15,8 +15,10 @@ it from the test process the way the issue's outside client did:
 * parameter sets in either order, refusals logged once;
 * SIGTERM under load answers every waiting caller; a double SIGINT exits 0.
 
-Timing limits are generous (CI runs on 2 shared cores); the slow ones are
-marked ``slow``.
+Timing limits are generous (CI runs on 2 shared cores); all run in the
+default ``make test`` (about a minute together).  Two targets need the compiled
+engine and are marked xfail until it is merged: a second client served with
+the expensive settings, and the 1 x 100000 plan's peak within the memory budget.
 """
 
 from __future__ import annotations
