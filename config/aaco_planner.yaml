@@ -30,10 +30,13 @@
     tau_base: 2.0
     # initial pheromone on A* path edges (tau_0 + dtau_A) (range (0, 1e+06])
     tau_astar: 15.0
-    # improvement 2: goal = 1/d(j,E), bidirectional = 1/(d(S,j)+d(j,E)),
-    # bidirectional_enhanced = 1/(w_start d(S,j) + w_goal d(j,E) + epsilon)^gamma (one of:
-    # goal, bidirectional, bidirectional_enhanced)
-    heuristic: 'bidirectional_enhanced'
+    # improvement 2: the paper's goal = 1/d(j,E), bidirectional = 1/(d(S,j)+d(j,E)),
+    # bidirectional_enhanced = 1/(w_start d(S,j) + w_goal d(j,E) + epsilon)^gamma; or detour
+    # (ours) = 1/(1 + c_ij + D_j - D_i)^beta with D the exact cost-to-go to the goal, which
+    # keeps ants alive on large maps; pruning keeps the K moves nearest the goal (the paper)
+    # or with the smallest detour (one of: goal, bidirectional, bidirectional_enhanced,
+    # detour)
+    heuristic: 'detour'
     # enhanced heuristic weight w1 on d(S,j) (range [0, 100])
     w_start: 0.1
     # enhanced heuristic weight w2 on d(j,E) (range [0, 100])
@@ -65,14 +68,29 @@
     # a blocked start (e.g. inside inflation) escapes to the nearest free cell within this
     # distance [m] (range [0, 1000])
     start_escape: 0.5
-    # planning time budget [s] for the colony; when it runs out the best path so far (A*'s at
-    # least, which always completes) is returned; 0 is no budget (range [0, 3600])
-    max_planning_time: 0.0
+    # time budget of the whole plan [s], every stage included, measured from the moment a
+    # worker starts it; a change applies to running plans too; when it runs out the best path
+    # so far is returned (status timeout), or an empty plan with code timeout if none was
+    # found yet; 0 is no budget (range [0, 3600])
+    max_planning_time: 5.0
     # random seed; -1 draws a fresh one per plan (range [-1, 2147483647])
     seed: -1
     # plan on a grid coarser by this odd factor (a coarse cell is blocked when any of its
     # cells is); 1 is off (range [1, 15])
     downsample_factor: 1
+    # ours: a replan to a goal whose state is cached (Planner with a replan cache, the node)
+    # starts the colony from that plan's pheromone (its pattern scaled onto
+    # tau_base..tau_astar) as well as the A* seeding
+    warm_start: false
+    # ours: colony iterations of a replan that reuses the cached state of its goal (the guide
+    # is a walk down the cached field and the rest of the last path to it is a candidate; with
+    # warm_start the ants start from that goal's pheromone); 0 smooths those candidates
+    # without a colony (range [0, 10000])
+    replan_iterations: 0
+    # ours, with the detour heuristic: the ants may use the cells j with octile(S, j) + D_j <=
+    # (1 + region_detour) D_S, so every path at most that fraction longer than the optimum
+    # stays open and the pheromone covers no more (range [0, 100])
+    region_detour: 0.25
     # restrict the colony to cells within this distance of the A* path [planning cells]; 0 is
     # the whole map (range [0, 100000])
     corridor_radius_cells: 0
@@ -85,6 +103,23 @@
     allow_unknown: false
     # spacing of the poses of the published Path [m]; 0 is the map resolution (range [0, 100])
     path_resolution: 0.0
+    # most poses of a published Path: when path_resolution would give more, the spacing is
+    # widened to fit (logged, and noted in the reason) (range [2, 10000000])
+    max_path_poses: 100000
+    # memory budget of one plan [MiB] (estimated up front: the map's node graph plus the
+    # plan's own arrays); a map or request over it is refused with the estimate (code
+    # memory_budget) (range [1, 1e+06])
+    max_planning_memory_mb: 1024.0
+    # memory for the per-goal state of replans to the same goal (the cost-to-go field, the
+    # last path, the pheromone with warm_start), least recently used out; a new map or
+    # robot_radius empties it; 0 is off [MB] (range [0, 100000]; read-only (set at start-up))
+    replan_cache_mb: 200.0
+    # planning workers, each plans one request at a time; 0 is the number of cores (range [0,
+    # 64]; read-only (set at start-up))
+    planner_threads: 0
+    # requests waiting for a worker (running ones not counted); one more is refused at once
+    # with code busy (range [0, 1000]; read-only (set at start-up))
+    max_queued_plans: 16
     # publish the pheromone of the last plan on pheromone_topic (0..100)
     publish_pheromone: false
     # larger maps (width x height) are refused before any allocation [cells] (range [1,
