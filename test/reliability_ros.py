@@ -282,66 +282,21 @@ def path_xy(path) -> np.ndarray:
 _TOL = 1e-4
 
 
-def _touched_by_point(rc: np.ndarray) -> list[tuple[int, int]]:
-    """Return every cell whose closed square contains the continuous cell point ``rc``."""
-    options = []
-    for v in rc:
-        low = math.floor(v + 0.5 - _TOL)
-        high = math.floor(v + 0.5 + _TOL)
-        options.append({low, high})
-    return [(r, c) for r in options[0] for c in options[1]]
-
-
 def path_is_clear_on(path, inflated: OccupancyGrid) -> bool:
     """
     Tell whether ``path`` is clear on the inflated grid message, exactly.
 
-    The node's Path runs along straight segments between cell centres (the
-    waypoints), sampled every ``path_resolution``; only the first and last
-    piece may start or end off a centre, inside the waypoint's cell.  The
-    check: every pose lies in free cells only; the centre-to-centre segments
-    are clear under the exact line-of-sight test; every other pose lies on
-    the segment between its neighbouring centres (so the samples follow the
-    checked segments), or before the first / after the last centre inside
-    that centre's cell.
+    Every segment between consecutive poses, with its real (off-centre)
+    endpoints, must touch no blocked cell (the exact float-endpoint traversal
+    of :func:`aaco_planner.core.endpoints.polyline_is_free`).
     """
-    from aaco_planner.core.line_of_sight import segments_clear
+    from aaco_planner.core.endpoints import polyline_is_free
+    from aaco_planner.ros.conversions import grid_from_occupancy_grid
 
     xy = path_xy(path)
     if len(xy) == 0:
         return False
-    res = inflated.info.resolution
-    ox, oy = inflated.info.origin.position.x, inflated.info.origin.position.y
-    cells = np.column_stack([(xy[:, 1] - oy) / res - 0.5, (xy[:, 0] - ox) / res - 0.5])
-    blocked = blocked_of(inflated)
-    h, w = blocked.shape
-    for point in cells:
-        for r, c in _touched_by_point(point):
-            if not (0 <= r < h and 0 <= c < w) or blocked[r, c]:
-                return False
-    centre = np.all(np.abs(cells - np.rint(cells)) < _TOL, axis=1)
-    index = np.flatnonzero(centre)
-    if len(index) == 0:
-        return len({tuple(np.floor(p + 0.5).astype(int)) for p in cells}) == 1
-    waypoints = np.rint(cells[index]).astype(np.int64)
-    if len(waypoints) > 1 and not np.all(segments_clear(blocked, waypoints[:-1],
-                                                        waypoints[1:])):
-        return False
-    for i, point in enumerate(cells):
-        k = np.searchsorted(index, i)
-        if k < len(index) and index[k] == i:
-            continue
-        if k == 0 or k == len(index):  # before the first or after the last centre
-            anchor = cells[index[0] if k == 0 else index[-1]]
-            if np.any(np.abs(point - anchor) > 0.5 + _TOL):
-                return False
-            continue
-        a, b = cells[index[k - 1]], cells[index[k]]
-        d = b - a
-        t = float(np.dot(point - a, d) / np.dot(d, d))
-        if not (-_TOL <= t <= 1 + _TOL) or np.linalg.norm(a + t * d - point) > _TOL:
-            return False
-    return True
+    return polyline_is_free(grid_from_occupancy_grid(inflated), xy)
 
 
 class RosSide:

@@ -66,7 +66,7 @@ def test_budget_overrides_the_config_and_bounds_a_star_too():
     blocked[:599, 300] = True  # A* must search around a long wall
     grid = GridMap(blocked, 0.1)
     started = time.perf_counter()
-    with pytest.raises(PlanningTimeoutError, match='A\\*') as info:
+    with pytest.raises(PlanningTimeoutError, match='planning time ran out') as info:
         # max_planning_time_s says no budget; budget_s says next to none.
         plan(grid, (0, 0), (0, 599), SLOW.replace(algorithm='astar', max_planning_time_s=0.0),
              budget_s=lambda: 1e-9)

@@ -257,7 +257,9 @@ def test_time_budget_honoured_under_load(tmp_path):
     margin = 0.35
     big = np.zeros((200, 200), dtype=np.int8)
     big[50:150, 100] = 100
-    with Session(tmp_path / 'planner.log', {**SLOW, 'max_planning_time': budget}) as sess:
+    # No replan cache: every request here must run its colony into the budget.
+    with Session(tmp_path / 'planner.log', {**SLOW, 'max_planning_time': budget,
+                                            'replan_cache_mb': 0.0}) as sess:
         ros = sess.ros
         inflated = ros.publish_and_wait_inflated(occupancy_msg(big, RES))
         from nav_msgs.srv import GetPlan

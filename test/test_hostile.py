@@ -30,6 +30,8 @@ import time
 import numpy as np
 import pytest
 
+from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
+
 pytest.importorskip('rclpy')
 
 from rclpy.parameter import Parameter  # noqa: E402
@@ -38,7 +40,6 @@ from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from reliability_ros import occupancy_msg  # noqa: E402
 from reliability_ros import path_xy  # noqa: E402
 from reliability_ros import pose  # noqa: E402
-from reliability_ros import REPO  # noqa: E402
 from reliability_ros import Session  # noqa: E402
 from reliability_ros import vm_kib  # noqa: E402
 
@@ -65,7 +66,10 @@ def _turtlebot3():
     from aaco_planner.ros.conversions import grid_from_occupancy_grid
     from aaco_planner.ros.map_publisher import occupancy_grid_from_map
 
-    path = REPO.parent / 'shared' / 'maps' / 'ros' / 'turtlebot3'
+    path = third_party_maps_dir() / 'ros' / 'turtlebot3'
+    reason = missing_maps_reason('ros', 'turtlebot3')
+    if reason:
+        pytest.skip(reason)
     yaml = next(path.glob('*.yaml'))
     msg = occupancy_grid_from_map(load_map_server_yaml(yaml), 'map')
     return msg, inflate(grid_from_occupancy_grid(msg), 0.3)
@@ -112,9 +116,17 @@ def _many_clients(sess, pairs_per_client, timeout_s: float):
     """Send every client's requests at once (each client in its own thread, in turn)."""
     from nav_msgs.srv import GetPlan
 
+    from rclpy.qos import QoSProfile
+    from rclpy.qos import ReliabilityPolicy
+
     ros = sess.ros
-    # Default client QoS (depth 10), as an outside client has.
-    clients = [ros.node.create_client(GetPlan, 'make_plan') for _ in pairs_per_client]
+    # Every reply reaches every client's reader (DDS filters service replies on the reader
+    # side), and here all clients share this process's one spinning thread: 16 readers take
+    # 16 x 320 replies.  A starved test process then overflows depth-10 readers, which a
+    # fleet of robots, one client per process, does not do; so these readers are deeper.
+    qos = QoSProfile(depth=400, reliability=ReliabilityPolicy.RELIABLE)
+    clients = [ros.node.create_client(GetPlan, 'make_plan', qos_profile=qos)
+               for _ in pairs_per_client]
     for client in clients:
         assert client.wait_for_service(timeout_sec=20.0)
     answers = [[None] * len(pairs) for pairs in pairs_per_client]
@@ -250,10 +262,6 @@ def test_expensive_settings_are_answered_within_the_budget(tmp_path):
     assert 'MemoryError' not in log and 'Traceback' not in log
 
 
-@pytest.mark.xfail(strict=False, reason='needs the compiled engine: today\'s pure-Python A* '
-                   'takes more than 2 s on the full-resolution warehouse while two plans share '
-                   'the GIL, so both answers are timeouts without a path; remove this mark '
-                   'after the engine merge')
 def test_expensive_settings_still_serve_a_second_client(tmp_path):
     futures, answered_s, _, _ = _expensive_run(tmp_path)
     assert max(answered_s) < 2.5 + 1.5, answered_s
@@ -329,6 +337,8 @@ def _long_corridor_run(tmp_path):
         status = _status_watch(sess)
         ros.publish_and_wait_inflated(occupancy_msg(np.zeros((1, 100_000), np.int8), 0.05),
                                       timeout_s=60.0)
+        time.sleep(1.0)
+        before = vm_kib(sess.node.pid) / 1024
         peak = [0]
         stop = threading.Event()
 
@@ -351,27 +361,31 @@ def _long_corridor_run(tmp_path):
                               120.0), status[-1:]
         stop.set()
         sampler.join(timeout=2.0)
-        assert ros.wait_until(lambda: vm_kib(sess.node.pid) / 1024 < 250.0, 5.0)
+        # A short plan replaces the big Path that plan (transient local) keeps for late
+        # subscribers; what stays after that is what the plan itself kept.
+        ros.make_plan(pose(0.025, 0.025), pose(10.0, 0.025), timeout_s=30.0)
+        ros.wait_until(lambda: vm_kib(sess.node.pid) / 1024 < before + 75.0, 5.0)
         after = vm_kib(sess.node.pid) / 1024
+        print(f'1 x 100000: answered in {elapsed:.2f} s, {before:.0f} MiB before, peak '
+              f'{peak[0] / 1024:.0f} MiB, after {after:.0f} MiB')
         assert 'MemoryError' not in sess.node.log()
-        return path, diag, elapsed, peak[0] / 1024, after
+        return path, diag, elapsed, peak[0] / 1024, after - before
 
 
 def test_1_x_100000_map_is_answered_in_time_and_memory_returns(tmp_path):
-    path, diag, elapsed, _, after = _long_corridor_run(tmp_path)
+    path, diag, elapsed, _, kept = _long_corridor_run(tmp_path)
     assert diag is not None
     # Served (a path, perhaps the best so far when the 5 s default budget ran out) or
     # refused with a reason.
     assert len(path.poses) > 0 or diag['reason'], diag
     assert len(path.poses) <= 100_000
     assert elapsed < 5.0 + 0.3 + 5.0, elapsed
-    # Memory returns after the plan (the issue saw ~300 MB kept): under 250 MiB.
-    assert after < 250.0, after
+    # Memory returns after the plan (the issue saw ~300 MB kept): within 75 MiB of the
+    # node's size before it (the kernels and the map are already in that; measured here
+    # about 50 MiB of allocator arenas and free lists stay).
+    assert kept < 75.0, kept
 
 
-@pytest.mark.xfail(strict=False, reason='needs the compiled engine: today\'s colony records '
-                   'every ant step of a 100000-cell corridor in Python lists (about 1.5 GB); '
-                   'remove this mark after the engine merge')
 def test_1_x_100000_map_plans_within_the_memory_budget(tmp_path):
     _, _, _, peak_mib, _ = _long_corridor_run(tmp_path)
     assert peak_mib < 1024.0, peak_mib

@@ -324,7 +324,9 @@ def test_publish_pheromone_sends_the_last_plans_pheromone(session, params):
     try:
         (result,) = _set(params, publish_pheromone=True)
         assert result.successful, result.reason
-        _, diag = session.ros.make_plan(pose(*FREE_A), pose(*FREE_B))
+        # The other way round: a replan to the same goal may reuse its state and run no
+        # colony (replan_iterations 0), and so have no pheromone to publish.
+        _, diag = session.ros.make_plan(pose(*FREE_B), pose(*FREE_A))
         assert diag['status'] == 'success'
         assert session.ros.wait_until(lambda: bool(received), 10.0)
     finally:

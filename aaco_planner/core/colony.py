@@ -658,7 +658,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
             timed_out = True
             break
     if timed_out:
-        stop_reason = 'the planning time budget ran out'
+        stop_reason = 'the planning time budget (max_planning_time) ran out'
     if ants_arrived == 0:
         stop_reason = (f'no ant reached the goal ({ants_total} ants in {iteration} '
                        f'iterations); {stop_reason}')

@@ -922,8 +922,9 @@ class AacoPlannerNode(Node):
                     f'this plan needs an estimated {estimate:.0f} MiB on the '
                     f'{grid.width} x {grid.height} map, over max_planning_memory_mb = '
                     f'{settings.max_planning_memory_mb:g} MiB (downsample_factor lowers it)')
-            result = state.planner.plan(start_cell, goal_cell, config, should_stop=should_stop,
-                          budget_s=self._current_budget_s)
+            result = state.planner.plan(start_cell, goal_cell, config,
+                                        should_stop=should_stop,
+                                        budget_s=self._current_budget_s)
             # The exact start and goal replace the end cell centres where the segment
             # stays clear: no sub-cell hooks, the same polyline as aaco_plan's.
             points = path_with_exact_ends(grid, result.waypoints_world, start_xy, goal_xy)
