@@ -291,13 +291,16 @@ def _moves(connectivity: int) -> list[tuple[int, int, list[tuple[int, int]]]]:
 
 def reference_dijkstra(blocked: np.ndarray, source, *, connectivity: int = 8,
                        cell_cost: np.ndarray | None = None, cost_weight: float = 0.0,
-                       node_mask: np.ndarray | None = None) -> np.ndarray:
+                       node_mask: np.ndarray | None = None,
+                       crossed_in_mask: bool = False) -> np.ndarray:
     """
     Return the cheapest cost from ``source`` to every cell, ``inf`` where unreachable.
 
     A move of length L from a to b costs ``L * (1 + w * (cost[a] + cost[b]) / 2)``;
     nodes are the free cells inside ``node_mask``; the side and crossed cells
-    of a move need only be free.
+    of a move need only be free, except that with ``crossed_in_mask`` the two
+    cells a knight move crosses must be nodes too (the rule of
+    ``cost_to_go(connectivity=16)``).
     """
     height, width = blocked.shape
     moves = _moves(connectivity)
@@ -323,6 +326,9 @@ def reference_dijkstra(blocked: np.ndarray, source, *, connectivity: int = 8,
             nr, nc = r + dr, c + dc
             if not is_node(nr, nc) or any(blocked[r + a, c + b] for a, b in need):
                 continue
+            if crossed_in_mask and abs(dr) + abs(dc) == 3 \
+                    and not all(is_node(r + a, c + b) for a, b in need):
+                continue
             step = math.hypot(dr, dc)
             if cell_cost is not None:
                 step *= 1.0 + cost_weight * (float(cell_cost[r, c])
@@ -344,3 +350,40 @@ def path_cost(cells, *, cell_cost: np.ndarray | None = None, cost_weight: float 
             step *= 1.0 + cost_weight * (float(cell_cost[r, c]) + float(cell_cost[nr, nc])) / 2.0
         total += step
     return total
+
+
+def rasterise16(blocked: np.ndarray, nodes) -> np.ndarray:
+    """
+    Return a path of 16-connected moves as 8-connected cells, by the rule of the 16-connected A*.
+
+    A knight move from i to j crosses a (beside i, in its row or column) and
+    b (diagonal to i).  It becomes i, a, j when the diagonal step a -> j has
+    its other side cell (not b) free; else i, b, j when the diagonal i -> b
+    has its other side cell (not a) free; else the straight steps i, a, b, j.
+    Other moves are kept as they are.
+    """
+    height, width = blocked.shape
+
+    def free(r, c):
+        return 0 <= r < height and 0 <= c < width and not blocked[r, c]
+
+    nodes = np.asarray(nodes).reshape(-1, 2).tolist()
+    out = [tuple(nodes[0])]
+    for (r, c), (nr, nc) in zip(nodes[:-1], nodes[1:]):
+        dr, dc = nr - r, nc - c
+        if abs(dr) + abs(dc) == 3:
+            sr, sc = (dr > 0) - (dr < 0), (dc > 0) - (dc < 0)
+            a = (r, c + sc) if abs(dc) == 2 else (r + sr, c)
+            b = (r + sr, c + sc)
+            # The side cells of a -> j are (a_row + sr, a_col) and (a_row, a_col + sc).
+            a_sides = {(a[0] + sr, a[1]), (a[0], a[1] + sc)} - {b}
+            i_sides = {(r + sr, c), (r, c + sc)} - {a}
+            (a_other,), (i_other,) = a_sides, i_sides
+            if free(*a_other):
+                out.append(a)
+            elif free(*i_other):
+                out.append(b)
+            else:
+                out += [a, b]
+        out.append((nr, nc))
+    return np.array(out, dtype=np.intp)

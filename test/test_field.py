@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 
 import numpy as np
@@ -12,7 +13,7 @@ from aaco_planner.core.errors import NoPathError, PlanningCancelledError, Planni
 from aaco_planner.core.field import cost_to_go, descend
 from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
 from aaco_planner.core.stop import CANCELLED, OUT_OF_TIME, StopSignal
-from oracle_search import path_cost, reference_dijkstra
+from oracle_search import path_cost, rasterise16, reference_dijkstra
 
 NAV2_WAREHOUSE = third_party_maps_dir() / 'ros' / 'nav2_bringup' / 'warehouse.yaml'
 
@@ -210,4 +211,216 @@ def test_nav2_warehouse_field_matches_astar_and_descends():
     cells = descend(field, start, blocked=blocked)
     assert_walk(blocked, cells, start, goal)
     assert path_cost(cells) == pytest.approx(cost, rel=1e-9)
+    assert np.isinf(field[blocked]).all()
+
+
+# ---------------------------------------------------------------------------
+# 16-connected field (knight moves) and its descent
+
+
+def assert_moves16(blocked, nodes, field):
+    """Check each step of ``nodes`` is one allowed 16-connected move down ``field``."""
+    nodes = np.asarray(nodes)
+    for (r, c), (nr, nc) in zip(nodes[:-1].tolist(), nodes[1:].tolist()):
+        dr, dc = nr - r, nc - c
+        assert max(abs(dr), abs(dc)) <= 2 and math.gcd(abs(dr), abs(dc)) == 1
+        assert not blocked[nr, nc] and field[nr, nc] < field[r, c]
+        if abs(dr) + abs(dc) == 3:
+            sr, sc = int(np.sign(dr)), int(np.sign(dc))
+            a = (r, c + sc) if abs(dc) == 2 else (r + sr, c)
+            for cell in (a, (r + sr, c + sc)):
+                # free and inside the field's node mask
+                assert not blocked[cell] and np.isfinite(field[cell]), 'knight over a bad cell'
+
+
+@pytest.mark.parametrize('seed', range(30))
+def test_field16_equals_reference_dijkstra(seed):
+    _, blocked, _, _, _, goal = random_case(400 + seed)
+    if goal is None:
+        pytest.skip('no free cell')
+    field = cost_to_go(blocked, goal, connectivity=16)
+    expected = reference_dijkstra(blocked, goal, connectivity=16)
+    assert field.shape == blocked.shape and field.dtype == np.float64
+    assert np.array_equal(np.isinf(field), np.isinf(expected))
+    assert np.allclose(field[np.isfinite(field)], expected[np.isfinite(expected)],
+                       rtol=1e-12, atol=1e-9)
+    assert field[goal] == 0.0 and np.isinf(field[blocked]).all()
+    # Knight moves only ever shorten: never above the 8-connected field.
+    assert np.all(field <= cost_to_go(blocked, goal) + 1e-9)
+
+
+@pytest.mark.parametrize('seed', range(30))
+def test_field16_with_cost_layer_and_mask_equals_reference(seed):
+    _, blocked, cell_cost, weight, mask, goal = random_case(500 + seed)
+    if goal is None:
+        pytest.skip('no free cell')
+    field = cost_to_go(blocked, goal, cell_cost=cell_cost, cost_weight=weight, node_mask=mask,
+                       connectivity=16)
+    expected = reference_dijkstra(blocked, goal, connectivity=16, cell_cost=cell_cost,
+                                  cost_weight=weight, node_mask=mask, crossed_in_mask=True)
+    assert np.array_equal(np.isinf(field), np.isinf(expected))
+    assert np.allclose(field[np.isfinite(field)], expected[np.isfinite(expected)],
+                       rtol=1e-12, atol=1e-9)
+    assert np.isinf(field[~mask]).all()
+
+
+def test_field16_knight_moves_need_their_crossed_cells_inside_the_mask():
+    blocked = np.zeros((2, 3), bool)
+    mask = np.ones((2, 3), bool)
+    assert cost_to_go(blocked, (0, 0), connectivity=16)[1, 2] == pytest.approx(math.sqrt(5))
+    mask[1, 1] = False   # crossed by (0, 0) -> (1, 2), free but outside the mask
+    field = cost_to_go(blocked, (0, 0), node_mask=mask, connectivity=16)
+    # (0, 1) then the diagonal, whose side cell (1, 1) need only be free
+    assert field[1, 2] == pytest.approx(1.0 + math.sqrt(2))
+    cells = descend(field, (1, 2), blocked=blocked, connectivity=16)
+    assert mask[cells[:, 0], cells[:, 1]].all()
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_field16_is_the_astar16_cost_from_every_start(seed):
+    rng, blocked, cell_cost, weight, _, goal = random_case(600 + seed)
+    if goal is None:
+        pytest.skip('no free cell')
+    for cost in ({}, dict(cell_cost=cell_cost, cost_weight=weight)):
+        field = cost_to_go(blocked, goal, connectivity=16, **cost)
+        reachable = np.argwhere(np.isfinite(field))
+        for i in rng.choice(len(reachable), min(5, len(reachable)), replace=False):
+            start = tuple(int(v) for v in reachable[i])
+            _, expected = astar(blocked, start, goal, connectivity=16, **cost)
+            assert field[start] == pytest.approx(expected, rel=1e-12, abs=1e-9)
+
+
+@pytest.mark.parametrize('dtype', [np.float64, np.float32])
+@pytest.mark.parametrize('case', ['plain', 'cost', 'mask'])
+@pytest.mark.parametrize('seed', range(15))
+def test_descend16_is_optimal_and_rasterised_like_astar(seed, case, dtype):
+    _, blocked, cell_cost, weight, mask, goal = random_case(700 + seed)
+    if goal is None:
+        pytest.skip('no free cell')
+    cost = dict(cell_cost=cell_cost, cost_weight=weight) if case == 'cost' else {}
+    node_mask = mask if case == 'mask' else None
+    field = cost_to_go(blocked, goal, connectivity=16, node_mask=node_mask, dtype=dtype, **cost)
+    assert field.dtype == dtype
+    rel = 1e-9 if dtype == np.float64 else 1e-5
+    for start in np.argwhere(np.isfinite(field))[::3]:
+        start = tuple(int(v) for v in start)
+        nodes = descend(field, start, blocked=blocked, connectivity=16, rasterise=False,
+                        **cost)
+        assert tuple(nodes[0]) == start and tuple(nodes[-1]) == goal
+        assert_moves16(blocked, nodes, field)
+        assert path_cost(nodes, **cost) == pytest.approx(float(field[start]), rel=rel,
+                                                         abs=1e-9)
+        cells = descend(field, start, blocked=blocked, connectivity=16, **cost)
+        assert cells.dtype == np.intp
+        assert_walk(blocked, cells, start, goal)
+        assert np.array_equal(cells, rasterise16(blocked, nodes))
+        if node_mask is not None:
+            assert node_mask[cells[:, 0], cells[:, 1]].all()
+
+
+def knight_cases():
+    """Yield (blocked, start, goal): one knight move, every orientation, every free pattern."""
+    for dr, dc in [(-1, -2), (-2, -1), (-1, 2), (-2, 1), (1, -2), (2, -1), (1, 2), (2, 1)]:
+        height, width = abs(dr) + 1, abs(dc) + 1
+        start = (0 if dr > 0 else height - 1, 0 if dc > 0 else width - 1)
+        goal = (start[0] + dr, start[1] + dc)
+        others = [(r, c) for r in range(height) for c in range(width)
+                  if (r, c) not in (start, goal)]
+        for bits in range(1 << len(others)):
+            blocked = np.zeros((height, width), bool)
+            for k, cell in enumerate(others):
+                blocked[cell] = bool(bits >> k & 1)
+            yield blocked, start, goal
+
+
+def test_descend16_rasterises_a_knight_move_exactly_as_astar16():
+    """Where the one knight move is the only optimum, descend and A* return the same cells."""
+    n_knight = 0
+    for blocked, start, goal in knight_cases():
+        field = cost_to_go(blocked, goal, connectivity=16)
+        if not np.isfinite(field[start]):
+            continue
+        cells, cost = astar(blocked, start, goal, connectivity=16)
+        assert field[start] == pytest.approx(cost, rel=1e-12)
+        if cost == pytest.approx(math.sqrt(5)):
+            n_knight += 1
+            assert descend(field, start, blocked=blocked, connectivity=16).tolist() \
+                == cells.tolist()
+    assert n_knight == 8 * 4   # the two crossed cells free, the other two either way
+
+
+def test_descend16_open_grid_is_knight_moves():
+    field = cost_to_go(np.zeros((5, 9), bool), (4, 8), connectivity=16)
+    assert field[0, 0] == pytest.approx(4 * math.sqrt(5))
+    nodes = descend(field, (0, 0), blocked=np.zeros((5, 9), bool), connectivity=16,
+                    rasterise=False)
+    assert nodes.tolist() == [[0, 0], [1, 2], [2, 4], [3, 6], [4, 8]]
+    cells = descend(field, (0, 0), blocked=np.zeros((5, 9), bool), connectivity=16)
+    assert len(cells) == 9
+
+
+def test_connectivity_other_than_8_or_16_is_refused():
+    with pytest.raises(ValueError, match='8 or 16'):
+        cost_to_go(np.zeros((3, 3), bool), (0, 0), connectivity=4)
+    with pytest.raises(ValueError, match='8 or 16'):
+        descend(np.zeros((3, 3)), (0, 0), blocked=np.zeros((3, 3), bool), connectivity=4)
+
+
+def test_stop_flag_stops_the_field16():
+    signal = StopSignal()
+    signal.flag[0] = CANCELLED
+    with pytest.raises(PlanningCancelledError):
+        cost_to_go(serpentine(), (0, 0), stop=signal, connectivity=16)
+    field = cost_to_go(serpentine(), (0, 0), connectivity=16)
+    with pytest.raises(PlanningCancelledError):
+        descend(field, (119, 0), blocked=serpentine(), stop=signal, connectivity=16)
+
+
+def test_warm_up_compiles_the_16_connected_field_and_descent():
+    """In a fresh process, after ``warm_up`` the 16-connected variants compile nothing."""
+    import subprocess
+    import sys
+    code = '\n'.join([
+        'import numpy as np',
+        'from aaco_planner.core import jit',
+        'from aaco_planner.core import field as f',
+        # (_field_run and _field_run16 are compiled into _field_kernel, as callees)
+        'kernels = [f._field_kernel, f._descend_kernel]',
+        'assert not any(k.signatures for k in kernels)',
+        'jit.warm_up()',
+        'before = [len(k.signatures) for k in kernels]',
+        'blocked = np.zeros((30, 40), bool)',
+        'blocked[5:25, 20] = True',
+        'cost = np.full((30, 40), 0.5, np.float32)',
+        'for dtype in (np.float64, np.float32):',
+        '    for kw in ({}, dict(cell_cost=cost, cost_weight=2.0)):',
+        '        d = f.cost_to_go(blocked, (29, 39), connectivity=16, dtype=dtype, **kw)',
+        '        f.descend(d, (0, 0), blocked=blocked, connectivity=16, **kw)',
+        '        f.descend(d, (0, 0), blocked=blocked, connectivity=16, rasterise=False, **kw)',
+        'after = [len(k.signatures) for k in kernels]',
+        'assert before == after, (before, after)',
+        'print(after)',
+    ])
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    # One field version (8 and 16 share it), the descent for float64 and float32 fields.
+    assert out.stdout.split() == ['[1,', '2]']
+
+
+@pytest.mark.skipif(not NAV2_WAREHOUSE.is_file(),
+                    reason=str(missing_maps_reason('ros', 'nav2_bringup')))
+def test_nav2_warehouse_field16_matches_astar16_and_descends():
+    from aaco_planner.core.inflation import inflate
+    from aaco_planner.core.maps import load_map_server_yaml
+    blocked = inflate(load_map_server_yaml(NAV2_WAREHOUSE).to_grid(), 0.3).blocked
+    start, goal = (18, 175), (1087, 786)
+    field = cost_to_go(blocked, goal, connectivity=16, dtype=np.float32)
+    _, cost = astar(blocked, start, goal, connectivity=16)
+    assert float(field[start]) == pytest.approx(cost, rel=1e-6)
+    nodes = descend(field, start, blocked=blocked, connectivity=16, rasterise=False)
+    assert path_cost(nodes) == pytest.approx(cost, rel=1e-5)
+    cells = descend(field, start, blocked=blocked, connectivity=16)
+    assert_walk(blocked, cells, start, goal)
+    assert np.array_equal(cells, rasterise16(blocked, nodes))
     assert np.isinf(field[blocked]).all()

@@ -21,7 +21,8 @@ from numpy.typing import DTypeLike, NDArray
 from .astar import _padded_cost, _raise_stopped
 from .errors import NoPathError
 from .jit import kernel, register_warm_up
-from .moves import move_table, NEIGHBOUR_OFFSETS, STEP_COSTS
+from .moves import CONNECTIVITIES, KNIGHT_COSTS, KNIGHT_CROSSED, KNIGHT_OFFSETS, move_table
+from .moves import NEIGHBOUR_OFFSETS, SQRT2, SQRT5, STEP_COSTS
 from .stop import StopSignal
 
 __all__ = ['cost_to_go', 'descend']
@@ -38,6 +39,9 @@ def _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b, fla
                dist, head, entry_node, entry_next, state):
     """
     Settle cells until the queue is empty, the flag is up or the entry pool is full.
+
+    The moves are any table of :func:`.moves.move_table` whose side cells
+    need only be free (the 8 moves; 16 runs :func:`_field_run16`).
 
     ``state = [bucket, live entries, entries used, first recycled entry,
     settled cells]`` carries the queue between calls.  Returns 0 done, the
@@ -100,18 +104,149 @@ def _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b, fla
 
 
 @kernel
-def _field_kernel(cells, cost, cost_weight, goal, offsets, lengths, cross_a, cross_b, flag):
+def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node, entry_next,
+                 state):
+    """
+    :func:`_field_run` for the 16 moves, with the move rules unrolled.
+
+    The eight neighbours' cell values are read once per settled cell: they are
+    the targets of the straight and diagonal moves, the side cells of the
+    diagonals (free) and the crossed cells of the knight moves (nodes, see
+    :func:`cost_to_go`); a knight move's target is read only when both its
+    crossed cells are nodes.  The moves that pass go to a short list, which
+    one loop relaxes.
+    """
+    weighted = cost_weight > 0.0
+    ring_mask = head.size - 1
+    capacity = entry_node.size
+    targets = np.empty(16, dtype=np.int64)
+    lengths = np.empty(16)
+    bucket, live, used, free_entry, settled = state[0], state[1], state[2], state[3], state[4]
+    status = 0
+    while live > 0:
+        if free_entry == -1 and used + 16 > capacity:
+            status = _GROW
+            break
+        slot = bucket & ring_mask
+        e = head[slot]
+        if e == -1:
+            bucket += 1
+            continue
+        cur = np.int64(entry_node[e])
+        if cells[cur] != _DONE and (settled & _POLL_MASK) == 0 and flag[0] != 0:
+            status = np.int64(flag[0])
+            break
+        head[slot] = entry_next[e]
+        entry_next[e] = free_entry
+        free_entry = e
+        live -= 1
+        if cells[cur] == _DONE:
+            continue  # settled from an earlier entry
+        cells[cur] = _DONE
+        settled += 1
+        up, down = cur - stride, cur + stride
+        v_n, v_s, v_w, v_e = cells[up], cells[down], cells[cur - 1], cells[cur + 1]
+        v_nw, v_ne = cells[up - 1], cells[up + 1]
+        v_sw, v_se = cells[down - 1], cells[down + 1]
+        k = 0
+        # Straight moves.
+        if v_n == _NODE:
+            targets[k], lengths[k] = up, 1.0
+            k += 1
+        if v_s == _NODE:
+            targets[k], lengths[k] = down, 1.0
+            k += 1
+        if v_w == _NODE:
+            targets[k], lengths[k] = cur - 1, 1.0
+            k += 1
+        if v_e == _NODE:
+            targets[k], lengths[k] = cur + 1, 1.0
+            k += 1
+        # Diagonals: both side cells free.
+        if v_nw == _NODE and v_n != _BLOCKED and v_w != _BLOCKED:
+            targets[k], lengths[k] = up - 1, SQRT2
+            k += 1
+        if v_ne == _NODE and v_n != _BLOCKED and v_e != _BLOCKED:
+            targets[k], lengths[k] = up + 1, SQRT2
+            k += 1
+        if v_sw == _NODE and v_s != _BLOCKED and v_w != _BLOCKED:
+            targets[k], lengths[k] = down - 1, SQRT2
+            k += 1
+        if v_se == _NODE and v_s != _BLOCKED and v_e != _BLOCKED:
+            targets[k], lengths[k] = down + 1, SQRT2
+            k += 1
+        # Knight moves: (d_row, 2 d_col) crosses (0, d_col) and (d_row, d_col);
+        # (2 d_row, d_col) crosses (d_row, 0) and (d_row, d_col).  Both must be nodes.
+        if v_nw >= _NODE:
+            if v_w >= _NODE and cells[up - 2] == _NODE:
+                targets[k], lengths[k] = up - 2, SQRT5
+                k += 1
+            if v_n >= _NODE and cells[up - stride - 1] == _NODE:
+                targets[k], lengths[k] = up - stride - 1, SQRT5
+                k += 1
+        if v_ne >= _NODE:
+            if v_e >= _NODE and cells[up + 2] == _NODE:
+                targets[k], lengths[k] = up + 2, SQRT5
+                k += 1
+            if v_n >= _NODE and cells[up - stride + 1] == _NODE:
+                targets[k], lengths[k] = up - stride + 1, SQRT5
+                k += 1
+        if v_sw >= _NODE:
+            if v_w >= _NODE and cells[down - 2] == _NODE:
+                targets[k], lengths[k] = down - 2, SQRT5
+                k += 1
+            if v_s >= _NODE and cells[down + stride - 1] == _NODE:
+                targets[k], lengths[k] = down + stride - 1, SQRT5
+                k += 1
+        if v_se >= _NODE:
+            if v_e >= _NODE and cells[down + 2] == _NODE:
+                targets[k], lengths[k] = down + 2, SQRT5
+                k += 1
+            if v_s >= _NODE and cells[down + stride + 1] == _NODE:
+                targets[k], lengths[k] = down + stride + 1, SQRT5
+                k += 1
+        d_cur = dist[cur]
+        cost_cur = cost[cur] if weighted else 0.0
+        for i in range(k):
+            nxt = targets[i]
+            step = lengths[i]
+            if weighted:
+                step *= 1.0 + cost_weight * 0.5 * (cost_cur + cost[nxt])
+            d_new = d_cur + step
+            if d_new < dist[nxt]:
+                dist[nxt] = d_new
+                if free_entry != -1:
+                    e = free_entry
+                    free_entry = entry_next[e]
+                else:
+                    e = used
+                    used += 1
+                slot = np.int64(d_new) & ring_mask
+                entry_node[e] = nxt
+                entry_next[e] = head[slot]
+                head[slot] = e
+                live += 1
+    state[0], state[1], state[2], state[3], state[4] = bucket, live, used, free_entry, settled
+    return status
+
+
+@kernel
+def _field_kernel(cells, cost, cost_weight, goal, stride, offsets, lengths, cross_a, cross_b,
+                  flag):
     """
     Dijkstra from flat ``goal`` over the padded flat grid; return ``(status, dist)``.
 
     ``cells`` (uint8) holds 0 for blocked, 1 for free cells the search may not
     use (outside the node mask; the corner rule still sees them as free), 2
-    for the cells it may use; it marks settled cells 3.  Status 0 done, 1
-    cancelled, 2 out of time.  The queue is a
-    ring of linked lists of entries from one pool; popped entries are
-    recycled, so the pool stays about the size of the frontier.
+    for the cells it may use; it marks settled cells 3.  With 16 moves
+    (``offsets`` of 16) the grid is padded by two cells and
+    :func:`_field_run16` settles them.  Status 0 done, 1 cancelled, 2 out of
+    time.
+    The queue is a ring of linked lists of entries from one pool; popped
+    entries are recycled, so the pool stays about the size of the frontier.
     """
     n_cells = cells.size
+    knight = offsets.size > 8
     dist = np.full(n_cells, np.inf)
     # A step costs in [1, max_step); a cell settled from bucket k lands in
     # k + 1 ... k + 1 + int(max_step), so this many buckets never wrap onto live ones.
@@ -128,8 +263,12 @@ def _field_kernel(cells, cost, cost_weight, goal, offsets, lengths, cross_a, cro
     dist[goal] = 0.0
     state = np.array([0, 1, 1, -1, 0], dtype=np.int64)
     while True:
-        status = _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b,
-                            flag, dist, head, entry_node, entry_next, state)
+        if knight:
+            status = _field_run16(cells, cost, cost_weight, stride, flag, dist, head,
+                                  entry_node, entry_next, state)
+        else:
+            status = _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b,
+                                flag, dist, head, entry_node, entry_next, state)
         if status != _GROW:
             return np.int64(status), dist
         used = state[2]
@@ -146,9 +285,14 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
                cell_cost: NDArray[np.floating] | None = None,
                cost_weight: float = 0.0,
                node_mask: NDArray[np.bool_] | None = None,
+               connectivity: int = 8,
                dtype: DTypeLike = np.float64) -> NDArray[np.floating]:
     """
-    Return the exact cost of the cheapest 8-connected path from every cell to ``goal``.
+    Return the exact cost of the cheapest 8- (or 16-) connected path from every cell to ``goal``.
+
+    The moves are those of :func:`.astar.astar` with the same ``connectivity``
+    (:mod:`.moves`): straight steps, diagonals whose two side cells are free
+    and, with 16, knight moves at sqrt(5) whose two crossed cells are free.
 
     Parameters
     ----------
@@ -163,8 +307,12 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
     cost_weight : float
         Weight of ``cell_cost`` (>= 0).
     node_mask : ndarray of bool, shape (H, W), optional
-        The cells the search may use (e.g. a corridor); the corner rule still
-        looks at ``blocked`` only.
+        The cells the search may use (e.g. a corridor).  The side cells of a
+        diagonal need only be free (the corner rule looks at ``blocked``
+        only); the two cells a knight move crosses must be inside the mask
+        too, since the rasterised path (:func:`descend`) passes through them.
+    connectivity : {8, 16}
+        8 moves, or 16 with the knight moves.
     dtype : numpy dtype
         Of the returned field (float32 halves a cached field's memory).
 
@@ -180,6 +328,9 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
         When the goal is outside the grid, blocked or outside ``node_mask``.
     PlanningCancelledError, PlanningTimeoutError
         When the stop flag says so.
+    ValueError
+        For a connectivity other than 8 or 16, or a mask or cost layer of
+        the wrong shape.
 
     Examples
     --------
@@ -187,8 +338,12 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
     >>> field = cost_to_go(np.zeros((2, 3), bool), (0, 0))
     >>> field.round(3).tolist()
     [[0.0, 1.0, 2.0], [1.0, 1.414, 2.414]]
+    >>> cost_to_go(np.zeros((2, 3), bool), (0, 0), connectivity=16).round(3).tolist()
+    [[0.0, 1.0, 2.0], [1.0, 1.414, 2.236]]
 
     """
+    if connectivity not in CONNECTIVITIES:
+        raise ValueError(f'connectivity must be 8 or 16, got {connectivity!r}')
     blocked = np.asarray(blocked, dtype=bool)
     height, width = blocked.shape
     nodes = ~blocked
@@ -202,28 +357,38 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
     if not (0 <= row < height and 0 <= col < width and nodes[row, col]):
         raise NoPathError(f'goal {tuple(goal)} is outside the grid, blocked or outside '
                           'the node mask')
-    stride = width + 2
-    padded = np.zeros((height + 2, stride), dtype=np.uint8)
-    inner = padded[1:-1, 1:-1]
+    pad = 1 if connectivity == 8 else 2  # knight moves reach two cells out
+    stride = width + 2 * pad
+    padded = np.zeros((height + 2 * pad, stride), dtype=np.uint8)
+    inner = padded[pad:pad + height, pad:pad + width]
     inner[...] = ~blocked   # _FREE
     inner += nodes          # _NODE where the search may go
-    cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, 1)
-    offsets, lengths, cross_a, cross_b = move_table(8, stride)
+    cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, pad)
+    offsets, lengths, cross_a, cross_b = move_table(connectivity, stride)
     if stop is not None:
         stop.poll()
     flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
     status, dist = _field_kernel(padded.ravel(), cost, weight,
-                                 np.int64((row + 1) * stride + col + 1),
-                                 offsets, lengths, cross_a, cross_b, flag)
+                                 np.int64((row + pad) * stride + col + pad),
+                                 np.int64(stride), offsets, lengths, cross_a, cross_b, flag)
     _raise_stopped(int(status), 'the cost-to-go field')
-    return dist.reshape(height + 2, stride)[1:-1, 1:-1].astype(dtype)
+    return dist.reshape(height + 2 * pad, stride)[pad:pad + height, pad:pad + width] \
+        .astype(dtype)
 
 
 @kernel
 def _descend_kernel(field, blocked, cost, cost_weight, start_row, start_col,
-                    d_rows, d_cols, lengths, flag):
-    """Walk down ``field``; return ``(status, rows, cols)`` (status 3: stuck)."""
+                    d_rows, d_cols, lengths, crossed, rasterise, flag):
+    """
+    Walk down ``field``; return ``(status, rows, cols)`` (status 3: stuck).
+
+    ``crossed[m]`` holds the two cells move ``m`` needs free, relative to its
+    source (the source itself for straight moves); from move 8 on (knight
+    moves) they must have a finite field value too, and with ``rasterise``
+    the walk returns the cells a knight move passes, as :func:`.astar.astar`.
+    """
     height, width = field.shape
+    n_moves = d_rows.size
     weighted = cost_weight > 0.0
     capacity = 1024
     rows = np.empty(capacity, dtype=np.int64)
@@ -231,55 +396,100 @@ def _descend_kernel(field, blocked, cost, cost_weight, start_row, start_col,
     r, c = start_row, start_col
     rows[0], cols[0] = r, c
     n = 1
+    steps = 0
     while field[r, c] > 0.0:
         here = field[r, c]
         best = np.inf
-        best_r, best_c = -1, -1
-        for m in range(8):
-            dr, dc = d_rows[m], d_cols[m]
-            nr, nc = r + dr, c + dc
+        best_m = -1
+        for m in range(n_moves):
+            nr, nc = r + d_rows[m], c + d_cols[m]
             if nr < 0 or nr >= height or nc < 0 or nc >= width or blocked[nr, nc]:
-                continue
-            if dr != 0 and dc != 0 and (blocked[r + dr, c] or blocked[r, c + dc]):
                 continue
             there = field[nr, nc]
             if not there < here:
                 continue  # only downhill, so the walk always ends
+            ar, ac = r + crossed[m, 0, 0], c + crossed[m, 0, 1]
+            br, bc = r + crossed[m, 1, 0], c + crossed[m, 1, 1]
+            if blocked[ar, ac] or blocked[br, bc]:
+                continue  # a cut corner (the crossed cells lie between r, c and nr, nc)
+            if m >= 8 and not (np.isfinite(field[ar, ac]) and np.isfinite(field[br, bc])):
+                continue  # a knight move over cells outside the field's node mask
             step = lengths[m]
             if weighted:
                 step *= 1.0 + cost_weight * 0.5 * (cost[r, c] + cost[nr, nc])
             if step + there < best:
                 best = step + there
-                best_r, best_c = nr, nc
-        if best_r < 0:
+                best_m = m
+        if best_m < 0:
             return np.int64(_NO_PATH), rows[:n], cols[:n]
-        r, c = best_r, best_c
-        if n == capacity:
+        if n + 3 > capacity:
             capacity *= 2
             grown_rows = np.empty(capacity, dtype=np.int64)
             grown_cols = np.empty(capacity, dtype=np.int64)
             grown_rows[:n] = rows[:n]
             grown_cols[:n] = cols[:n]
             rows, cols = grown_rows, grown_cols
+        nr, nc = r + d_rows[best_m], c + d_cols[best_m]
+        if rasterise and best_m >= 8:
+            ar, ac = crossed[best_m, 0, 0], crossed[best_m, 0, 1]
+            br, bc = crossed[best_m, 1, 0], crossed[best_m, 1, 1]
+            # As 8-connected steps (the rule of the 16-connected A*): a straight and a
+            # diagonal step where the diagonal's other side cell is free, else a
+            # diagonal and a straight step, else three straight steps.
+            if not blocked[nr - (br - ar), nc - (bc - ac)]:
+                rows[n], cols[n] = r + ar, c + ac
+                n += 1
+            elif not blocked[r + (br - ar), c + (bc - ac)]:
+                rows[n], cols[n] = r + br, c + bc
+                n += 1
+            else:
+                rows[n], cols[n] = r + ar, c + ac
+                rows[n + 1], cols[n + 1] = r + br, c + bc
+                n += 2
+        r, c = nr, nc
         rows[n], cols[n] = r, c
         n += 1
-        if (n & _POLL_MASK) == 0 and flag[0] != 0:
+        steps += 1
+        if (steps & _POLL_MASK) == 0 and flag[0] != 0:
             return np.int64(flag[0]), rows[:n], cols[:n]
     return np.int64(0), rows[:n], cols[:n]
+
+
+def _descent_moves(connectivity: int):
+    """Return ``(d_rows, d_cols, lengths, crossed)`` of the descent kernel's moves."""
+    crossed = np.zeros((len(NEIGHBOUR_OFFSETS), 2, 2), dtype=np.int64)
+    for m, (dr, dc) in enumerate(NEIGHBOUR_OFFSETS.tolist()):
+        if dr and dc:
+            crossed[m] = [(dr, 0), (0, dc)]
+    moves, lengths = NEIGHBOUR_OFFSETS, STEP_COSTS
+    if connectivity == 16:
+        moves = np.concatenate([moves, KNIGHT_OFFSETS])
+        lengths = np.concatenate([lengths, KNIGHT_COSTS])
+        crossed = np.concatenate([crossed, KNIGHT_CROSSED])
+    return (moves[:, 0].copy(), moves[:, 1].copy(), np.ascontiguousarray(lengths),
+            np.ascontiguousarray(crossed))
+
+
+_DESCENT_MOVES = {connectivity: _descent_moves(connectivity) for connectivity in CONNECTIVITIES}
 
 
 def descend(field: NDArray[np.floating], start: tuple[int, int], *,
             blocked: NDArray[np.bool_],
             cell_cost: NDArray[np.floating] | None = None,
             cost_weight: float = 0.0,
+            connectivity: int = 8,
+            rasterise: bool = True,
             stop: StopSignal | None = None) -> NDArray[np.intp]:
     """
     Walk from ``start`` down a cost-to-go field to its goal.
 
-    Each step goes to the allowed 8-connected neighbour ``j`` (free, no corner
-    cutting, lower field value) that minimises ``step_cost + field[j]``; on an
-    exact field (:func:`cost_to_go` with the same ``cell_cost`` and
-    ``cost_weight``) that is an optimal path, of cost ``field[start]``.
+    Each step takes the allowed move to ``j`` that minimises
+    ``step_cost + field[j]``, among the 8 (or 16) moves of :func:`cost_to_go`:
+    ``j`` free with a lower field value, a diagonal's side cells free, a
+    knight move's two crossed cells free and of finite field value (inside
+    the field's node mask, as :func:`cost_to_go` requires).  On an exact
+    field (:func:`cost_to_go` with the same ``cell_cost``, ``cost_weight``
+    and ``connectivity``) that is an optimal path, of cost ``field[start]``.
 
     Parameters
     ----------
@@ -293,8 +503,15 @@ def descend(field: NDArray[np.floating], start: tuple[int, int], *,
         The cost layer the field was computed with.
     cost_weight : float
         Its weight.
+    connectivity : {8, 16}
+        The moves the field was computed with.
+    rasterise : bool
+        With 16: return each knight move as the two or three 8-connected steps
+        through the cells it crosses, exactly as :func:`.astar.astar` does
+        (True), or the move's end cells only (False: the path's cost is then
+        the sum of its step costs).  No effect with 8.
     stop : StopSignal, optional
-        Its flag is read every 1024 steps.
+        Its flag is read every 1024 moves.
 
     Returns
     -------
@@ -306,8 +523,12 @@ def descend(field: NDArray[np.floating], start: tuple[int, int], *,
     NoPathError
         When ``start`` is outside the grid or unreachable (``inf``), or the
         walk meets a cell with no downhill neighbour (not a cost-to-go field).
+    ValueError
+        For a connectivity other than 8 or 16, or ``blocked`` of another shape.
 
     """
+    if connectivity not in CONNECTIVITIES:
+        raise ValueError(f'connectivity must be 8 or 16, got {connectivity!r}')
     field = np.asarray(field)
     if field.dtype not in (np.float32, np.float64):
         field = field.astype(np.float64)
@@ -325,10 +546,11 @@ def descend(field: NDArray[np.floating], start: tuple[int, int], *,
     else:
         cost = np.zeros((1, 1), dtype=np.float32)
     flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
+    d_rows, d_cols, lengths, crossed = _DESCENT_MOVES[connectivity]
     status, rows, cols = _descend_kernel(field, blocked, cost, weight, np.int64(row),
-                                         np.int64(col), NEIGHBOUR_OFFSETS[:, 0].copy(),
-                                         NEIGHBOUR_OFFSETS[:, 1].copy(), STEP_COSTS, flag)
-    _raise_stopped(int(status), 'the walk down the field', f'{len(rows)} steps')
+                                         np.int64(col), d_rows, d_cols, lengths, crossed,
+                                         bool(rasterise), flag)
+    _raise_stopped(int(status), 'the walk down the field', f'{len(rows)} cells')
     if status == _NO_PATH:
         raise NoPathError(f'the walk from {tuple(start)} stopped at '
                           f'{(int(rows[-1]), int(cols[-1]))}: no lower neighbour')
@@ -341,8 +563,12 @@ def _warm_up_field() -> None:
     blocked = np.zeros((4, 4), dtype=bool)
     blocked[1, 1] = True
     cost = np.full((4, 4), 0.25, dtype=np.float32)
-    for dtype in (np.float64, np.float32):
-        field = cost_to_go(blocked, (3, 3), dtype=dtype)
-        descend(field, (0, 0), blocked=blocked)
-        field = cost_to_go(blocked, (3, 3), cell_cost=cost, cost_weight=1.0, dtype=dtype)
-        descend(field, (0, 0), blocked=blocked, cell_cost=cost, cost_weight=1.0)
+    # Both move sets run the same compiled versions; 16 is run too, to be sure of it.
+    for connectivity in CONNECTIVITIES:
+        for dtype in (np.float64, np.float32):
+            field = cost_to_go(blocked, (3, 3), dtype=dtype, connectivity=connectivity)
+            descend(field, (0, 0), blocked=blocked, connectivity=connectivity)
+            field = cost_to_go(blocked, (3, 3), cell_cost=cost, cost_weight=1.0, dtype=dtype,
+                               connectivity=connectivity)
+            descend(field, (0, 0), blocked=blocked, cell_cost=cost, cost_weight=1.0,
+                    connectivity=connectivity)
