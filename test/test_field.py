@@ -264,6 +264,19 @@ def test_field16_with_cost_layer_and_mask_equals_reference(seed):
     assert np.isinf(field[~mask]).all()
 
 
+@pytest.mark.parametrize('density', [0.0, 0.05, 0.2])
+def test_field16_on_a_larger_map_equals_reference(density):
+    """Wide wavefronts: many cells settle from one bucket, in any order (the knight pruning)."""
+    rng = np.random.default_rng(int(density * 100))
+    blocked = rng.random((60, 80)) < density
+    blocked[30, 40] = False
+    field = cost_to_go(blocked, (30, 40), connectivity=16)
+    expected = reference_dijkstra(blocked, (30, 40), connectivity=16)
+    finite = np.isfinite(expected)
+    assert np.array_equal(np.isfinite(field), finite)
+    assert np.allclose(field[finite], expected[finite], rtol=1e-12, atol=1e-9)
+
+
 def test_field16_knight_moves_need_their_crossed_cells_inside_the_mask():
     blocked = np.zeros((2, 3), bool)
     mask = np.ones((2, 3), bool)

@@ -113,8 +113,9 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
     the targets of the straight and diagonal moves, the side cells of the
     diagonals (free) and the crossed cells of the knight moves (nodes, see
     :func:`cost_to_go`); a knight move's target is read only when both its
-    crossed cells are nodes.  The moves that pass go to a short list, which
-    one loop relaxes.
+    crossed cells are nodes (and, without a cost layer, the diagonal one not
+    yet settled).  The moves that pass go to a short list, which one loop
+    relaxes.
     """
     weighted = cost_weight > 0.0
     ring_mask = head.size - 1
@@ -177,28 +178,32 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
             k += 1
         # Knight moves: (d_row, 2 d_col) crosses (0, d_col) and (d_row, d_col);
         # (2 d_row, d_col) crosses (d_row, 0) and (d_row, d_col).  Both must be nodes.
-        if v_nw >= _NODE:
+        # Without a cost layer a knight move whose diagonal cell b is settled is
+        # skipped: b (settled from this bucket or a lower one, so D_b < D_cur + 1)
+        # has relaxed the target with D_b + 1 < D_cur + sqrt(5) already.  That
+        # skips about half the knight moves (those pointing back at the goal).
+        if v_nw == _NODE or (weighted and v_nw == _DONE):
             if v_w >= _NODE and cells[up - 2] == _NODE:
                 targets[k], lengths[k] = up - 2, SQRT5
                 k += 1
             if v_n >= _NODE and cells[up - stride - 1] == _NODE:
                 targets[k], lengths[k] = up - stride - 1, SQRT5
                 k += 1
-        if v_ne >= _NODE:
+        if v_ne == _NODE or (weighted and v_ne == _DONE):
             if v_e >= _NODE and cells[up + 2] == _NODE:
                 targets[k], lengths[k] = up + 2, SQRT5
                 k += 1
             if v_n >= _NODE and cells[up - stride + 1] == _NODE:
                 targets[k], lengths[k] = up - stride + 1, SQRT5
                 k += 1
-        if v_sw >= _NODE:
+        if v_sw == _NODE or (weighted and v_sw == _DONE):
             if v_w >= _NODE and cells[down - 2] == _NODE:
                 targets[k], lengths[k] = down - 2, SQRT5
                 k += 1
             if v_s >= _NODE and cells[down + stride - 1] == _NODE:
                 targets[k], lengths[k] = down + stride - 1, SQRT5
                 k += 1
-        if v_se >= _NODE:
+        if v_se == _NODE or (weighted and v_se == _DONE):
             if v_e >= _NODE and cells[down + 2] == _NODE:
                 targets[k], lengths[k] = down + 2, SQRT5
                 k += 1
