@@ -437,3 +437,26 @@ def test_nav2_warehouse_field16_matches_astar16_and_descends():
     assert_walk(blocked, cells, start, goal)
     assert np.array_equal(cells, rasterise16(blocked, nodes))
     assert np.isinf(field[blocked]).all()
+
+
+@pytest.mark.parametrize('weighted', [False, True])
+@pytest.mark.parametrize('seed', range(10))
+def test_detour_of_every_8_connected_move_on_a_16_connected_field_is_not_negative(seed,
+                                                                                  weighted):
+    """``c_ij + D_j - D_i >= 0`` for every allowed 8-move: each is a 16-move of that cost."""
+    _, blocked, cell_cost, weight, _, goal = random_case(800 + seed)
+    if goal is None:
+        pytest.skip('no free cell')
+    cost = dict(cell_cost=cell_cost, cost_weight=weight) if weighted else {}
+    field = cost_to_go(blocked, goal, connectivity=16, **cost)
+    height, width = blocked.shape
+    for r, c in np.argwhere(np.isfinite(field)).tolist():
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                nr, nc = r + dr, c + dc
+                if (dr, dc) == (0, 0) or not (0 <= nr < height and 0 <= nc < width) \
+                        or blocked[nr, nc] or (dr and dc and (blocked[r + dr, c]
+                                                              or blocked[r, c + dc])):
+                    continue
+                step = path_cost([(r, c), (nr, nc)], **cost)
+                assert step + field[nr, nc] - field[r, c] >= -1e-9

@@ -2,7 +2,8 @@
 The exact cost-to-go field from a goal, and the walk down it.
 
 :func:`cost_to_go` runs one Dijkstra from the goal over the 8-connected moves
-of :mod:`.moves` (no corner cutting), with the same symmetric step costs as
+of :mod:`.moves` (no corner cutting), or the 16-connected ones with
+``connectivity=16`` (knight moves too), with the same symmetric step costs as
 :func:`.astar.astar`, so the value at a cell is the cost of the cheapest path
 from that cell to the goal.  The field does not depend on the start: it is the
 colony's heuristic and, walked down with :func:`descend`, the optimal path
@@ -11,6 +12,13 @@ from any start.
 The queue is a ring of buckets one cost unit wide.  Every step costs at least
 1, so all cells in the lowest non-empty bucket are final and can be taken in
 any order: exact, with no heap.
+
+A 16-connected field walked down with ``descend(..., connectivity=16)`` gives
+the 16-connected A*'s optimal path, rasterised to 8-connected cells as
+:func:`.astar.astar` rasterises its own.  Every 8-connected move is also a
+16-connected move of the same cost, so ``c_ij + D_j - D_i >= 0`` holds for
+every allowed 8-connected move i -> j on a 16-connected field D too (up to
+float32 rounding).
 """
 
 from __future__ import annotations
@@ -388,7 +396,7 @@ def _descend_kernel(field, blocked, cost, cost_weight, start_row, start_col,
     Walk down ``field``; return ``(status, rows, cols)`` (status 3: stuck).
 
     ``crossed[m]`` holds the two cells move ``m`` needs free, relative to its
-    source (the source itself for straight moves); from move 8 on (knight
+    source (unused for the straight moves 0-3); from move 8 on (knight
     moves) they must have a finite field value too, and with ``rasterise``
     the walk returns the cells a knight move passes, as :func:`.astar.astar`.
     """
@@ -413,12 +421,14 @@ def _descend_kernel(field, blocked, cost, cost_weight, start_row, start_col,
             there = field[nr, nc]
             if not there < here:
                 continue  # only downhill, so the walk always ends
-            ar, ac = r + crossed[m, 0, 0], c + crossed[m, 0, 1]
-            br, bc = r + crossed[m, 1, 0], c + crossed[m, 1, 1]
-            if blocked[ar, ac] or blocked[br, bc]:
-                continue  # a cut corner (the crossed cells lie between r, c and nr, nc)
-            if m >= 8 and not (np.isfinite(field[ar, ac]) and np.isfinite(field[br, bc])):
-                continue  # a knight move over cells outside the field's node mask
+            if m >= 4:
+                ar, ac = r + crossed[m, 0, 0], c + crossed[m, 0, 1]
+                br, bc = r + crossed[m, 1, 0], c + crossed[m, 1, 1]
+                if blocked[ar, ac] or blocked[br, bc]:
+                    continue  # a cut corner (the cells lie between r, c and nr, nc)
+                if m >= 8 and not (np.isfinite(field[ar, ac])
+                                   and np.isfinite(field[br, bc])):
+                    continue  # a knight move over cells outside the field's node mask
             step = lengths[m]
             if weighted:
                 step *= 1.0 + cost_weight * 0.5 * (cost[r, c] + cost[nr, nc])
