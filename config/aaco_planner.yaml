@@ -30,10 +30,13 @@
     tau_base: 2.0
     # initial pheromone on A* path edges (tau_0 + dtau_A) (range (0, 1e+06])
     tau_astar: 15.0
-    # improvement 2: goal = 1/d(j,E), bidirectional = 1/(d(S,j)+d(j,E)),
-    # bidirectional_enhanced = 1/(w_start d(S,j) + w_goal d(j,E) + epsilon)^gamma (one of:
-    # goal, bidirectional, bidirectional_enhanced)
-    heuristic: 'bidirectional_enhanced'
+    # improvement 2: the paper's goal = 1/d(j,E), bidirectional = 1/(d(S,j)+d(j,E)),
+    # bidirectional_enhanced = 1/(w_start d(S,j) + w_goal d(j,E) + epsilon)^gamma; or detour
+    # (ours) = 1/(1 + c_ij + D_j - D_i)^beta with D the exact cost-to-go to the goal, which
+    # keeps ants alive on large maps; pruning keeps the K moves nearest the goal (the paper)
+    # or with the smallest detour (one of: goal, bidirectional, bidirectional_enhanced,
+    # detour)
+    heuristic: 'detour'
     # enhanced heuristic weight w1 on d(S,j) (range [0, 100])
     w_start: 0.1
     # enhanced heuristic weight w2 on d(j,E) (range [0, 100])
@@ -73,6 +76,20 @@
     # plan on a grid coarser by this odd factor (a coarse cell is blocked when any of its
     # cells is); 1 is off (range [1, 15])
     downsample_factor: 1
+    # ours: a replan to a goal whose state is cached (Planner with a replan cache, the node)
+    # starts the colony from that plan's pheromone, evaporated once, instead of the A* seeding
+    # alone
+    warm_start: false
+    # ours: weight of the cost layer (grid.cost, in [0, 1)) in the objective J = length +
+    # cost_weight * integral of cost ds + turn_weight * turning; a step of length L between
+    # cells a and b costs L * (1 + cost_weight * (cost_a + cost_b) / 2) to the guide and the
+    # ants, and smoothing takes a shortcut only when it does not raise length + cost_weight *
+    # cost; 0 is length-only planning (no effect without a cost layer) (range [0, 1000])
+    cost_weight: 0.0
+    # ours: weight of turning in the objective J [m/rad]: the sum of |heading changes| of the
+    # smoothed path, which ranks the ants (deposit_length = smoothed) and the final
+    # candidates; 0 is off (range [0, 1000])
+    turn_weight: 0.0
     # restrict the colony to cells within this distance of the A* path [planning cells]; 0 is
     # the whole map (range [0, 100000])
     corridor_radius_cells: 0

@@ -113,6 +113,17 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 'ours: a replan to a goal whose state is cached (Planner with a replan '
                 'cache, the node) starts the colony from that plan\'s pheromone, evaporated '
                 'once, instead of the A* seeding alone'),
+    ConfigField('cost_weight', float, 0.0,
+                'ours: weight of the cost layer (grid.cost, in [0, 1)) in the objective '
+                'J = length + cost_weight * integral of cost ds + turn_weight * turning; a '
+                'step of length L between cells a and b costs L * (1 + cost_weight * '
+                '(cost_a + cost_b) / 2) to the guide and the ants, and smoothing takes a '
+                'shortcut only when it does not raise length + cost_weight * cost; 0 is '
+                'length-only planning (no effect without a cost layer)', 0.0, 1000.0),
+    ConfigField('turn_weight', float, 0.0,
+                'ours: weight of turning in the objective J [m/rad]: the sum of |heading '
+                'changes| of the smoothed path, which ranks the ants (deposit_length = '
+                'smoothed) and the final candidates; 0 is off', 0.0, 1000.0),
     ConfigField('corridor_radius_cells', int, 0,
                 'restrict the colony to cells within this distance of the A* path '
                 '[planning cells]; 0 is the whole map', 0, 100000),
