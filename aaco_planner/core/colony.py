@@ -37,6 +37,7 @@ from .errors import PlanningCancelledError
 from .heuristics import HEURISTIC_REGISTRY
 from .jit import kernel, register_warm_up
 from .moves import path_length
+from .objective import cell_path_objective
 from .smoothing import smooth_paths
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
@@ -164,9 +165,17 @@ def _next_random(state):
 @kernel
 def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_code, alpha, beta,
                w_start, w_goal, epsilon, gamma, prune_k, start, goal, seeds, stamp,
-               stamp_base, flag, dr, dc, step):
-    """Walk every ant of one iteration; return the arrived ants' paths and the stop state."""
+               stamp_base, flag, dr, dc, step, cost, cost_weight):
+    """
+    Walk every ant of one iteration; return the arrived ants' paths and the stop state.
+
+    With ``cost_weight`` > 0 a move of length L from cell a to cell b costs
+    ``L * (1 + cost_weight * (cost[a] + cost[b]) / 2)`` (``cost`` flat over
+    the unpadded grid), in the detour heuristic and in the ant's score, as in
+    the guide's searches; with 0 the cost array is not read.
+    """
     stride = width + 2
+    weighted = cost_weight > 0.0
     n_ants = seeds.size
     offsets8 = np.empty(8, dtype=np.int64)
     side_a = np.zeros(8, dtype=np.int64)
@@ -209,6 +218,9 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
         d_cur = 0.0
         if heur_code == 3:
             d_cur = field[(r - 1) * width + (c - 1)]
+        c_cur = 0.0
+        if weighted:
+            c_cur = cost[(r - 1) * width + (c - 1)]
         stamp[region_of[cur]] = mark
         path[0] = cur
         n = 0
@@ -235,7 +247,12 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
                     d_nb = field[(nr - 1) * width + (ncol - 1)]
                     if not d_nb < np.inf:
                         continue
-                    detour = step[m] + d_nb - d_cur
+                    if weighted:
+                        c_nb = cost[(nr - 1) * width + (ncol - 1)]
+                        detour = (step[m] * (1.0 + cost_weight * 0.5 * (c_cur + c_nb))
+                                  + d_nb - d_cur)
+                    else:
+                        detour = step[m] + d_nb - d_cur
                     if detour < 0.0:
                         detour = 0.0
                     key = detour
@@ -304,7 +321,12 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
             c += dc[m]
             if heur_code == 3:
                 d_cur = field[(r - 1) * width + (c - 1)]
-            length += step[m]
+            if weighted:
+                c_nb = cost[(r - 1) * width + (c - 1)]
+                length += step[m] * (1.0 + cost_weight * 0.5 * (c_cur + c_nb))
+                c_cur = c_nb
+            else:
+                length += step[m]
             n += 1
             path[n] = cur
             stamp[region_of[cur]] = mark
@@ -442,7 +464,9 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                stop: StopSignal | None = None, max_candidates: int = 8,
                should_stop: Callable[[], bool] | None = None,
                initial_tau: NDArray[np.float32] | None = None,
-               keep_tau: bool = False) -> ColonyOutcome:
+               keep_tau: bool = False,
+               cell_cost: NDArray[np.floating] | None = None,
+               resolution_m: float = 1.0) -> ColonyOutcome:
     """
     Run the colony from ``start`` to ``goal`` (``(row, col)`` cells of the region).
 
@@ -477,6 +501,16 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         the guide's moves are then raised to at least ``tau_astar``.
     keep_tau : bool
         Return the final pheromone in :attr:`ColonyOutcome.tau`.
+    cell_cost : ndarray of float, shape (H, W), optional
+        The cost layer of the planning grid, in [0, 1).  With
+        ``config.cost_weight`` > 0 a move costs its length times ``1 +
+        cost_weight * (mean cost of its two cells)`` (then ``field`` must be
+        the cost-to-go with the same weighting), ants score by that additive
+        cost of their raw path, or with ``deposit_length='smoothed'`` by the
+        objective J of their cost-aware smoothed path (turns included) [cells].
+    resolution_m : float
+        Cell size of the planning grid [m]: ``config.turn_weight`` [m/rad]
+        is ``turn_weight / resolution_m`` cells per radian.
 
     """
     if stop is None:
@@ -484,7 +518,8 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
             return run_colony(blocked, start, goal, config, rng, region=region, field=field,
                               guide_cells=guide_cells, stop=own,
                               max_candidates=max_candidates, initial_tau=initial_tau,
-                              keep_tau=keep_tau)
+                              keep_tau=keep_tau, cell_cost=cell_cost,
+                              resolution_m=resolution_m)
     blocked = np.asarray(blocked, dtype=bool)
     height, width = blocked.shape
     heuristic = HEURISTIC_REGISTRY[config.heuristic]
@@ -498,6 +533,15 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     n_region = len(region.cells)
     field_flat = (np.ascontiguousarray(field, dtype=np.float64).reshape(-1)
                   if field is not None else np.zeros(1))
+    cost_weight = float(config.cost_weight) if cell_cost is not None else 0.0
+    if cost_weight > 0.0:
+        cost_flat = np.ascontiguousarray(cell_cost, dtype=np.float32).reshape(-1)
+        if cost_flat.size != height * width:
+            raise ValueError(f'cell_cost has {cost_flat.size} cells, the grid {height * width}')
+    else:
+        cost_flat = np.zeros(1, dtype=np.float32)
+        cell_cost = None
+    turn_cells = float(config.turn_weight) / float(resolution_m)
     warm = initial_tau is not None and initial_tau.shape == (n_region * 8,)
     if warm:
         tau = np.maximum(initial_tau * np.float32(1.0 - config.rho),
@@ -537,7 +581,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
             float(config.alpha), float(config.beta), float(config.w_start),
             float(config.w_goal), float(config.heuristic_epsilon), float(config.gamma),
             prune_k, s_flat, g_flat, seeds.view(np.uint64), stamp, stamp_base, stop.flag,
-            _DR, _DC, _STEP)
+            _DR, _DC, _STEP, cost_flat, cost_weight)
         stamp_base += config.ant_count
         if status == CANCELLED:
             raise PlanningCancelledError(f'colony cancelled in iteration {iteration}')
@@ -551,7 +595,8 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         scores = lengths
         paths = [cells[offsets[k]:offsets[k + 1]] for k in range(arrived)]
         if score_smoothed and arrived:
-            scores = _smoothed_scores(blocked, region, paths, config, score_cache)
+            scores = _smoothed_scores(blocked, region, paths, config, score_cache, cell_cost,
+                                      cost_weight, turn_cells)
         # Evaporation: one factor; the stored values are rescaled only when it gets tiny.
         if config.rho >= 1.0:
             tau.fill(0.0)
@@ -625,8 +670,16 @@ def _flat_path(region: ColonyRegion, cells: NDArray[np.intp]) -> NDArray[np.int6
 
 def _smoothed_scores(blocked: NDArray[np.bool_], region: ColonyRegion,
                      paths: list[NDArray[np.int64]], config: PlannerConfig,
-                     cache: dict[bytes, float]) -> NDArray[np.float64]:
-    """Score each path by its greedy-smoothed length (one batch for the new ones)."""
+                     cache: dict[bytes, float], cell_cost: NDArray[np.floating] | None = None,
+                     cost_weight: float = 0.0,
+                     turn_weight_cells: float = 0.0) -> NDArray[np.float64]:
+    """
+    Score each path by its greedy-smoothed length (one batch for the new ones).
+
+    With a cost weight or a turn weight, by the objective J [cells] of the
+    cost-aware greedy-smoothed path (:func:`.objective.cell_path_objective`).
+    """
+    weighted = cost_weight > 0.0 or turn_weight_cells > 0.0
     keys = [p.tobytes() for p in paths]
     todo: dict[bytes, NDArray[np.int64]] = {}
     for key, p in zip(keys, paths):
@@ -634,9 +687,11 @@ def _smoothed_scores(blocked: NDArray[np.bool_], region: ColonyRegion,
             todo.setdefault(key, p)
     if todo:
         smoothed = smooth_paths(blocked, [region.to_cells(p) for p in todo.values()],
-                                config.smoothing, config.los_sample_step, 'greedy')
+                                config.smoothing, config.los_sample_step, 'greedy',
+                                cell_cost=cell_cost, cost_weight=cost_weight)
         for key, points in zip(todo, smoothed):
-            cache[key] = path_length(points)
+            cache[key] = (cell_path_objective(points, cell_cost, cost_weight, turn_weight_cells)
+                          if weighted else path_length(points))
     return np.array([cache[key] for key in keys], dtype=np.float64)
 
 

@@ -24,9 +24,10 @@ from .costs import inflation_cost
 from .errors import InvalidConfigError
 from .grid import GridMap
 from .jit import kernel, register_warm_up
+from .line_of_sight import segments_cost
 
-__all__ = ['CLEARANCE_STEP_M', 'Objective', 'mean_inflation_cost', 'path_clearance',
-           'path_objective']
+__all__ = ['CLEARANCE_STEP_M', 'Objective', 'cell_path_objective', 'mean_inflation_cost',
+           'path_clearance', 'path_objective']
 
 #: Largest spacing [m] of the points at which clearance and the benchmark cost are measured.
 CLEARANCE_STEP_M = 0.01
@@ -287,6 +288,30 @@ def path_objective(points_xy_m: ArrayLike, grid: GridMap, cost_weight: float,
         cost = float(_cost_integral(u, v, grid.cost)) * grid.resolution_m
     turn = _turn_rad(points)
     return Objective(length + cost_w * cost + turn_w * turn, length, cost, turn)
+
+
+def cell_path_objective(cells: ArrayLike, cell_cost: NDArray[np.floating] | None,
+                        cost_weight: float, turn_weight_cells: float) -> float:
+    """
+    Return J of a polyline of cell centres in cells: what :func:`path_objective` is in metres.
+
+    ``length + cost_weight * integral of cell_cost + turn_weight_cells *
+    turning`` [cells], with ``turn_weight_cells`` = turn_weight [m/rad] /
+    resolution [m/cell]; the cost part is 0 when ``cell_cost`` is None or
+    ``cost_weight`` is 0.  Cheap enough to rank many candidate paths (no
+    :class:`GridMap` is built).
+    """
+    points = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
+    if len(points) < 2:
+        return 0.0
+    steps = np.diff(points, axis=0)
+    total = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
+    if cell_cost is not None and cost_weight > 0.0:
+        ends = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        total += cost_weight * float(segments_cost(cell_cost, ends[:-1], ends[1:]).sum())
+    if turn_weight_cells > 0.0:
+        total += turn_weight_cells * _turn_rad(points)
+    return total
 
 
 def _samples(points: NDArray[np.float64],

@@ -43,18 +43,20 @@ from numpy.typing import NDArray
 from .astar import astar, path_length
 from .colony import ColonyOutcome, make_region, padded_free, run_colony
 from .config import PlannerConfig, PRESETS
-from .errors import (GoalOccupiedError, GoalOutsideMapError, NoPathError, StartOccupiedError,
-                     StartOutsideMapError)
+from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidMapError, NoPathError,
+                     StartOccupiedError, StartOutsideMapError)
 from .field import cost_to_go, descend
 from .grid import GridMap
 from .heuristics import HEURISTIC_REGISTRY
 from .inflation import inflate_mask
 from .line_of_sight import segment_is_clear
+from .objective import cell_path_objective, path_clearance, path_objective
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
 from .smoothing import path_is_clear, smooth_path, smooth_paths
 from .stop import StopSignal
 
-__all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell', 'effective_config', 'coarsen']
+__all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell', 'effective_config',
+           'coarsen', 'coarsen_cost']
 
 # Colony paths kept for the final smoothed-length comparison (besides the guide's).
 _COLONY_CANDIDATES = 6
@@ -124,6 +126,20 @@ def coarsen(blocked: NDArray[np.bool_], factor: int) -> NDArray[np.bool_]:
     return padded.reshape(coarse_h, factor, coarse_w, factor).any(axis=(1, 3))
 
 
+def coarsen_cost(cost: NDArray[np.floating], factor: int) -> NDArray[np.float32]:
+    """
+    Return the cost layer coarser by ``factor``: a coarse cell costs the most of its cells.
+
+    Cells past the map edge cost 0 (the coarse cells they fall in are
+    blocked anyway, see :func:`coarsen`).
+    """
+    height, width = cost.shape
+    coarse_h, coarse_w = -(-height // factor), -(-width // factor)
+    padded = np.zeros((coarse_h * factor, coarse_w * factor), dtype=np.float32)
+    padded[:height, :width] = cost
+    return padded.reshape(coarse_h, factor, coarse_w, factor).max(axis=(1, 3))
+
+
 def _check_cell(grid: GridMap, cell: Sequence[int], which: str) -> tuple[int, int]:
     error = StartOutsideMapError if which == 'start' else GoalOutsideMapError
     try:
@@ -174,6 +190,10 @@ class _PlanningGrid(NamedTuple):
     start: tuple[int, int]
     goal: tuple[int, int]
     factor: int
+    #: The cost layer of the planning grid when the plan weighs it (cost_weight > 0).
+    cost: NDArray[np.float32] | None = None
+    #: ``cost_weight`` as the plan applies it (0 without a cost layer).
+    cost_weight: float = 0.0
 
 
 class _Guide(NamedTuple):
@@ -277,6 +297,17 @@ class Planner:
     replan_cache_mb : float
         Memory bound of the per-goal :class:`ReplanCache` [MB]; 0 (the
         default) caches nothing.
+    raw_grid : GridMap, optional
+        The map before inflation (same shape and geometry): when given, the
+        results carry the path's clearance (``clearance_min_m``,
+        ``clearance_mean_m``), the distance to its obstacle cells.
+
+    Notes
+    -----
+    The cost layer is ``grid.cost`` (see :func:`.costs.cost_layer`); with
+    ``cost_weight`` or ``turn_weight`` > 0 every stage works on the one
+    objective J of :func:`.objective.path_objective` (module notes of
+    :func:`plan`).
 
     Examples
     --------
@@ -287,8 +318,10 @@ class Planner:
 
     """
 
-    def __init__(self, grid: GridMap, replan_cache_mb: float = 0.0) -> None:
+    def __init__(self, grid: GridMap, replan_cache_mb: float = 0.0, *,
+                 raw_grid: GridMap | None = None) -> None:
         self.grid = grid
+        self.raw_grid = self._checked_raw(raw_grid)
         self._free_padded: NDArray[np.uint8] | None = None
         self.cache = ReplanCache(replan_cache_mb)
         # Plans may run on several threads at once; the cache is shared.
@@ -300,12 +333,28 @@ class Planner:
             self._free_padded = padded_free(self.grid.blocked)
         return self._free_padded
 
+    def _checked_raw(self, raw_grid: GridMap | None) -> GridMap | None:
+        if raw_grid is None:
+            return None
+        grid = self.grid
+        if raw_grid.shape != grid.shape or (raw_grid.resolution_m, raw_grid.origin_x_m,
+                                            raw_grid.origin_y_m) != (
+                grid.resolution_m, grid.origin_x_m, grid.origin_y_m):
+            raise InvalidMapError(
+                f'raw_grid ({raw_grid.height} x {raw_grid.width} at {raw_grid.resolution_m} m, '
+                f'origin ({raw_grid.origin_x_m}, {raw_grid.origin_y_m})) does not match the '
+                f'planning grid ({grid.height} x {grid.width} at {grid.resolution_m} m, '
+                f'origin ({grid.origin_x_m}, {grid.origin_y_m}))')
+        return raw_grid
+
     def plan(self, start_cell: Sequence[int], goal_cell: Sequence[int],
              config: PlannerConfig | None = None, *,
              should_stop: Callable[[], bool] | None = None,
-             budget_s: Callable[[], float] | None = None) -> PlanResult:
+             budget_s: Callable[[], float] | None = None,
+             raw_grid: GridMap | None = None) -> PlanResult:
         """Plan from ``start_cell`` to ``goal_cell``; see :func:`plan`."""
         t_begin = time.perf_counter()
+        raw = self._checked_raw(raw_grid) if raw_grid is not None else self.raw_grid
         config = effective_config(config if config is not None else PlannerConfig())
 
         def deadline() -> float | None:
@@ -313,8 +362,21 @@ class Planner:
             return t_begin + budget if budget > 0 else None
 
         with StopSignal(should_stop, deadline) as stop:
-            return self._plan(start_cell, goal_cell, config, stop, t_begin, should_stop,
-                              budget_s)
+            result = self._plan(start_cell, goal_cell, config, stop, t_begin, should_stop,
+                                budget_s)
+        if raw is not None and math.isnan(result.clearance_min_m):
+            low, mean = path_clearance(result.waypoints_world, raw)
+            result = replace(result, clearance_min_m=low, clearance_mean_m=mean,
+                             time_total_s=time.perf_counter() - t_begin)
+        return result
+
+    def _cost_weight(self, config: PlannerConfig) -> float:
+        """Return ``cost_weight`` as the plan applies it: 0 without a cost layer."""
+        return float(config.cost_weight) if self.grid.cost is not None else 0.0
+
+    def _weighs(self, config: PlannerConfig) -> bool:
+        """Tell whether the plan ranks by J rather than by length alone."""
+        return self._cost_weight(config) > 0.0 or config.turn_weight > 0.0
 
     def _plan(self, start_cell, goal_cell, config: PlannerConfig, stop: StopSignal,
               t_begin: float, should_stop, budget_s) -> PlanResult:
@@ -373,14 +435,17 @@ class Planner:
                        notes: list[str]) -> _PlanningGrid:
         blocked = self.grid.blocked
         factor = config.downsample_factor
+        weight = self._cost_weight(config)
+        cost = self.grid.cost if weight > 0.0 else None
         if factor > 1:
             coarse = coarsen(blocked, factor)
             c_start = _coarse_endpoint(blocked, coarse, ends.start, factor)
             c_goal = _coarse_endpoint(blocked, coarse, ends.goal, factor)
             if c_start is not None and c_goal is not None and c_start != c_goal:
-                return _PlanningGrid(coarse, c_start, c_goal, factor)
+                return _PlanningGrid(coarse, c_start, c_goal, factor,
+                                     None if cost is None else coarsen_cost(cost, factor), weight)
             notes.append('planned at full resolution (endpoints do not fit the coarse grid)')
-        return _PlanningGrid(blocked, ends.start, ends.goal, 1)
+        return _PlanningGrid(blocked, ends.start, ends.goal, 1, cost, weight)
 
     def _guide(self, pgrid: _PlanningGrid, config: PlannerConfig, stop: StopSignal,
                times: dict[str, float]) -> tuple[_Guide, _PlanningGrid]:
@@ -404,7 +469,7 @@ class Planner:
         state = None
         tail = None
         reused = False
-        rest = (pgrid.factor,)
+        rest = _cache_rest(pgrid)
         cacheable = wants_field and not corridor and self.cache.max_bytes > 0
         if cacheable:
             with self._cache_lock:
@@ -423,7 +488,10 @@ class Planner:
         # (the field is then computed inside it), or no field at all.
         if wants_guide and not (field_guide and wants_field):
             cells, cost = astar(pgrid.blocked, pgrid.start, pgrid.goal, stop=stop,
-                                connectivity=config.astar_connectivity)
+                                connectivity=config.astar_connectivity,
+                                cell_cost=pgrid.cost, cost_weight=pgrid.cost_weight)
+            if pgrid.cost_weight > 0.0:
+                cost = path_length(cells)
             times['astar'] = time.perf_counter() - t0
         if corridor and cells is not None:
             mask = np.zeros(pgrid.blocked.shape, dtype=bool)
@@ -433,8 +501,9 @@ class Planner:
             t1 = time.perf_counter()
             if state is None:
                 # Rounded to float32 as the cache keeps it, so cold and reused plans agree.
-                field32 = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop,
-                                     node_mask=mask).astype(np.float32)
+                field32 = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop, node_mask=mask,
+                                     cell_cost=pgrid.cost,
+                                     cost_weight=pgrid.cost_weight).astype(np.float32)
                 if cacheable:
                     state = _GoalState(field32)
             else:
@@ -446,7 +515,8 @@ class Planner:
             mask = np.isfinite(field)
             if cells is None and wants_guide:
                 t1 = time.perf_counter()
-                cells = descend(field, pgrid.start, blocked=pgrid.blocked)
+                cells = descend(field, pgrid.start, blocked=pgrid.blocked,
+                                cell_cost=pgrid.cost, cost_weight=pgrid.cost_weight)
                 cost = path_length(cells)
                 times['astar'] = time.perf_counter() - t1
         return _Guide(cells, cost, field, mask, state, reused, tail), pgrid
@@ -467,12 +537,14 @@ class Planner:
         outcome = run_colony(pgrid.blocked, pgrid.start, goal, config, rng,
                              region=region, field=guide.field, guide_cells=guide.cells,
                              stop=stop, max_candidates=_COLONY_CANDIDATES,
-                             initial_tau=initial_tau, keep_tau=state is not None)
+                             initial_tau=initial_tau, keep_tau=state is not None,
+                             cell_cost=pgrid.cost,
+                             resolution_m=self.grid.resolution_m * pgrid.factor)
         if state is not None:
             state.region = region
             state.tau = outcome.tau
             with self._cache_lock:
-                self.cache.store((pgrid.factor,), goal, state)
+                self.cache.store(_cache_rest(pgrid), goal, state)
         times['colony'] = time.perf_counter() - t0
         return outcome
 
@@ -504,26 +576,38 @@ class Planner:
         t0 = time.perf_counter()
         factor = pgrid.factor
         blocked = self.grid.blocked
+        weight = pgrid.cost_weight
+        weighs = self._weighs(config)
+        turn_cells = config.turn_weight / (self.grid.resolution_m * factor)
+        fine_cost = self.grid.cost if weight > 0.0 else None
+
+        def rank(points: NDArray[np.intp]) -> float:
+            # J on the planning grid [cells]; the length when nothing is weighed.
+            if not weighs:
+                return path_length(points)
+            return cell_path_objective(points, pgrid.cost, weight, turn_cells)
+
         # The final smoothing completes even when the budget has run out; only a
         # cancellation stops it.
         with StopSignal(should_stop) as cancel_only:
             raws = [raw for raw, _, _ in candidates]
             smoothed_all, fell_back = smooth_paths(
                 pgrid.blocked, raws, config.smoothing, config.los_sample_step, 'greedy',
-                stop=cancel_only, return_fallback=True)
+                cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
+                return_fallback=True)
             if config.shortcut == 'optimal':
                 # Optimal shortcutting costs tens of ms a long path: rank the colony's
-                # candidates by their greedy-smoothed length, then smooth the guide and
-                # the best few optimally.
+                # candidates by their greedy-smoothed length (J), then smooth the guide
+                # and the best few optimally.
                 order = sorted(range(1 if guide.cells is not None else 0, len(candidates)),
-                               key=lambda k: path_length(smoothed_all[k]))
+                               key=lambda k: rank(smoothed_all[k]))
                 finalists = ([0] if guide.cells is not None else []) + \
                     order[:_OPTIMAL_FINALISTS]
                 candidates = [candidates[k] for k in finalists]
                 smoothed_all, fell_back = smooth_paths(
                     pgrid.blocked, [raws[k] for k in finalists], config.smoothing,
-                    config.los_sample_step, 'optimal', stop=cancel_only,
-                    return_fallback=True)
+                    config.los_sample_step, 'optimal', cell_cost=pgrid.cost,
+                    cost_weight=weight, stop=cancel_only, return_fallback=True)
             best = None
             for (raw, source, iteration), smoothed, fb in zip(candidates, smoothed_all,
                                                               fell_back):
@@ -532,9 +616,16 @@ class Planner:
                     smoothed, fb2 = smooth_path(
                         blocked, _join(ends.start, _to_fine(smoothed, factor), ends.goal),
                         config.smoothing, config.los_sample_step, config.shortcut,
-                        stop=cancel_only, return_fallback=True)
+                        cell_cost=fine_cost, cost_weight=weight, stop=cancel_only,
+                        return_fallback=True)
                     fb = fb or fb2
-                key = (path_length(smoothed), path_length(raw))
+                if weighs:
+                    # The one objective J [m] of the returned waypoints.
+                    objective = path_objective(self.grid.cells_to_world(smoothed), self.grid,
+                                               weight, config.turn_weight).objective
+                    key = (objective, path_length(raw))
+                else:
+                    key = (path_length(smoothed), path_length(raw))
                 if best is None or key < best[0]:
                     best = (key, raw, smoothed, source, iteration, fb)
             cancel_only.check('smoothing')
@@ -587,11 +678,13 @@ class Planner:
         length_cells = path_length(smoothed)
         if notes:
             reason = f'{reason} ({"; ".join(notes)})'
+        world = grid.cells_to_world(smoothed)
+        objective = path_objective(world, grid, self._cost_weight(config), config.turn_weight)
         return PlanResult(
             status=status, reason=reason,
             raw_cells=np.asarray(raw, dtype=np.intp),
             waypoints_cells=np.asarray(smoothed, dtype=np.intp),
-            waypoints_world=grid.cells_to_world(smoothed),
+            waypoints_world=world,
             length_cells=length_cells, length_m=length_cells * grid.resolution_m,
             raw_length_cells=path_length(raw), astar_length_cells=astar_len,
             iterations=int(iteration),
@@ -608,13 +701,21 @@ class Planner:
             start_cell=ends.start, goal_cell=ends.goal,
             requested_start_cell=ends.requested_start,
             requested_goal_cell=ends.requested_goal, source=source, pheromone=pheromone,
-            shortcut_fell_back=shortcut_fell_back, reused=reused)
+            shortcut_fell_back=shortcut_fell_back, reused=reused,
+            objective=objective.objective, objective_length_m=objective.length_m,
+            objective_cost=objective.cost, objective_turn=objective.turn)
+
+
+def _cache_rest(pgrid: _PlanningGrid) -> tuple:
+    """Return what a cached field depends on besides the map and the goal."""
+    return (pgrid.factor, pgrid.cost_weight)
 
 
 def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
          config: PlannerConfig | None = None, *,
          should_stop: Callable[[], bool] | None = None,
-         budget_s: Callable[[], float] | None = None) -> PlanResult:
+         budget_s: Callable[[], float] | None = None,
+         raw_grid: GridMap | None = None) -> PlanResult:
     """
     Plan a collision-free path on an inflated grid.
 
@@ -633,6 +734,9 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         Returns the current time budget [s] (0 is none), read while the plan
         runs, so a changed budget applies at once; default
         ``config.max_planning_time_s``.
+    raw_grid : GridMap, optional
+        The map before inflation (same geometry as ``grid``): the result then
+        carries the path's clearance; NaN without it.
 
     Returns
     -------
@@ -663,9 +767,20 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
     segments, and a last smoothing pass runs on the full grid; every segment
     is still clear on the full grid.
 
+    With ``cost_weight`` > 0 (and a cost layer ``grid.cost``) or
+    ``turn_weight`` > 0 the plan optimises J = length + cost_weight *
+    integral of cost ds + turn_weight * turning
+    (:func:`.objective.path_objective`): the guide and the cost-to-go field
+    weigh each step by ``1 + cost_weight * mean cost`` of its cells, so do
+    the ants' moves and the detour heuristic; smoothing takes a shortcut only
+    when it does not raise length + cost_weight * cost; the candidate with
+    the lowest J is returned (the guide + the same smoothing among them).
+    With both weights 0 the plan is the length-only one, exactly.  On a
+    coarse grid a coarse cell costs the most of its cells.
+
     """
     return Planner(grid).plan(start_cell, goal_cell, config, should_stop=should_stop,
-                              budget_s=budget_s)
+                              budget_s=budget_s, raw_grid=raw_grid)
 
 
 def _rest(budget_s, t_begin: float):

@@ -76,6 +76,21 @@ class PlanResult:
         ``shortcut='optimal'`` hit its work cap and used greedy shortcuts.
     reused : bool
         The plan reused cached state of its goal (a :class:`Planner` replan).
+    objective : float
+        J of the returned waypoints [m]: ``objective_length_m + cost_weight *
+        objective_cost + turn_weight * objective_turn``
+        (:func:`~aaco_planner.core.objective.path_objective`; with no cost
+        layer the cost part is 0, with both weights 0 J is the length).
+    objective_length_m : float
+        Length of the returned waypoints [m].
+    objective_cost : float
+        Integral of the grid's cost layer along them [m]; 0 without a layer.
+    objective_turn : float
+        Sum of their absolute heading changes [rad].
+    clearance_min_m, clearance_mean_m : float
+        Smallest and mean distance [m] from the path to the obstacle cells of
+        the raw (uninflated) map, when the planner was given it
+        (``raw_grid``); NaN otherwise.
 
     """
 
@@ -107,3 +122,9 @@ class PlanResult:
     time_field_s: float = 0.0
     shortcut_fell_back: bool = False
     reused: bool = False
+    objective: float = float('nan')
+    objective_length_m: float = float('nan')
+    objective_cost: float = float('nan')
+    objective_turn: float = float('nan')
+    clearance_min_m: float = float('nan')
+    clearance_mean_m: float = float('nan')
