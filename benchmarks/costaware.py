@@ -47,9 +47,11 @@ ROBOT_RADIUS_M = 0.3
 INFLATION_RADIUS_M = 0.55
 COST_SCALING_FACTOR = 3.0
 #: The cost-aware settings measured below for a 0.6 m AGV (the warehouse profile).
-PROFILE = {'cost_weight': 3.0, 'turn_weight': 0.3}
+#: turn_weight 1 m/rad: an AGV at about 1 m/s turning at about 1 rad/s loses about 1 m of
+#: travel per radian.
+PROFILE = {'cost_weight': 3.0, 'turn_weight': 1.0}
 #: The (cost_weight, turn_weight) values swept on a subset of the pairs.
-SWEEP = [(1.0, 0.0), (3.0, 0.0), (3.0, 0.3), (5.0, 0.3), (10.0, 0.3)]
+SWEEP = [(1.0, 0.0), (3.0, 0.0), (3.0, 0.3), (3.0, 1.0), (5.0, 1.0), (10.0, 1.0), (3.0, 2.0)]
 #: Targets of issue 10.
 TARGET_COST_RATIO = 0.5
 TARGET_LENGTH_RATIO = 1.08
@@ -139,37 +141,51 @@ def _sweep(planner: Planner, raw: GridMap, pairs) -> tuple[list[str], list[dict[
 
 
 def _figure(grid: GridMap, rec: dict[str, Any], tag: str, out: Path) -> Path:
+    """Draw both paths over the cost layer: the map, and a zoom where length-only is tightest."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     extent = (grid.origin_x_m, grid.origin_x_m + grid.width * grid.resolution_m,
               grid.origin_y_m, grid.origin_y_m + grid.height * grid.resolution_m)
     shown = np.where(grid.blocked, np.nan, grid.cost.astype(np.float64))
-    fig, ax = plt.subplots(figsize=(9, 13))
-    ax.imshow(np.where(grid.blocked, 1.0, np.nan), cmap='Greys', vmin=0, vmax=1.2,
-              origin='lower', extent=extent, interpolation='nearest')
-    image = ax.imshow(shown, cmap='YlOrRd', vmin=0.0, vmax=1.0, origin='lower', extent=extent,
-                      interpolation='nearest')
     short = np.asarray(rec['waypoints_length_only'])
     mine = np.asarray(rec['waypoints'])
-    ax.plot(short[:, 0], short[:, 1], '-', color='tab:blue', lw=1.6,
-            label=f'length-only: {rec["length_only_m"]:.2f} m, mean cost '
-                  f'{rec["mean_cost_length_only"]:.3f}, min clearance '
-                  f'{rec["clearance_min_length_only_m"]:.3f} m')
-    ax.plot(mine[:, 0], mine[:, 1], '-', color='tab:green', lw=1.6,
-            label=f'cost-aware: {rec["length_m"]:.2f} m, mean cost {rec["mean_cost"]:.3f}, '
-                  f'min clearance {rec["clearance_min_m"]:.3f} m')
-    ax.plot(*short[0], 'ko', ms=6)
-    ax.plot(*short[-1], 'k*', ms=10)
-    ax.set_title(f'{MAP}, pair {tag}: length-only vs cost-aware '
-                 f'(cost_weight {PROFILE["cost_weight"]:g}, turn_weight '
-                 f'{PROFILE["turn_weight"]:g} m/rad) over the cost layer')
-    ax.set_xlabel('x [m]')
-    ax.set_ylabel('y [m]')
-    ax.legend(loc='lower left', fontsize=8)
-    fig.colorbar(image, ax=ax, fraction=0.03, label='cost layer (inflated obstacles grey)')
+    # Zoom on the length-only vertex with the highest cost (its tightest corner).
+    cells = [grid.world_to_cell(x, y) for x, y in short[1:-1]] or [grid.world_to_cell(*short[0])]
+    costs = [float(grid.cost[r, c]) for r, c in cells]
+    r, c = cells[int(np.argmax(costs))]
+    cx, cy = grid.cell_to_world(r, c)
+    fig, axes = plt.subplots(1, 2, figsize=(16, 10), gridspec_kw={'width_ratios': [1, 1.4]})
+    for ax, zoom in zip(axes, (False, True)):
+        ax.imshow(np.where(grid.blocked, 1.0, np.nan), cmap='Greys', vmin=0, vmax=1.2,
+                  origin='lower', extent=extent, interpolation='nearest')
+        image = ax.imshow(shown, cmap='YlOrRd', vmin=0.0, vmax=1.0, origin='lower',
+                          extent=extent, interpolation='nearest')
+        ax.plot(short[:, 0], short[:, 1], '.-' if zoom else '-', color='tab:blue', lw=1.6,
+                label=f'length-only: {rec["length_only_m"]:.2f} m, mean cost '
+                      f'{rec["mean_cost_length_only"]:.3f}, min clearance '
+                      f'{rec["clearance_min_length_only_m"]:.3f} m')
+        ax.plot(mine[:, 0], mine[:, 1], '.-' if zoom else '-', color='tab:green', lw=1.6,
+                label=f'cost-aware: {rec["length_m"]:.2f} m, mean cost '
+                      f'{rec["mean_cost"]:.3f}, min clearance {rec["clearance_min_m"]:.3f} m')
+        ax.plot(*short[0], 'ko', ms=6)
+        ax.plot(*short[-1], 'k*', ms=10)
+        ax.set_xlabel('x [m]')
+        ax.set_ylabel('y [m]')
+        if zoom:
+            ax.set_xlim(cx - 2.5, cx + 2.5)
+            ax.set_ylim(cy - 2.5, cy + 2.5)
+            ax.set_title(f'zoom: 5 m x 5 m round ({cx:.1f}, {cy:.1f}) m')
+            fig.colorbar(image, ax=ax, fraction=0.04,
+                         label='cost layer (inflated obstacles grey)')
+        else:
+            ax.set_title(f'{MAP}, pair {tag}: cost_weight {PROFILE["cost_weight"]:g}, '
+                         f'turn_weight {PROFILE["turn_weight"]:g} m/rad')
+            ax.plot([cx - 2.5, cx + 2.5, cx + 2.5, cx - 2.5, cx - 2.5],
+                    [cy - 2.5, cy - 2.5, cy + 2.5, cy + 2.5, cy - 2.5], 'k:', lw=1)
+            ax.legend(loc='lower left', fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=100)
     plt.close(fig)
     return out
 

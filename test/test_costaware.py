@@ -306,3 +306,25 @@ def test_replan_cache_keeps_fields_per_cost_weight():
     again = planner.plan((6, 10), (5, 50), PlannerConfig(seed=1, cost_weight=3.0))
     assert again.reused
     assert short.objective_cost > aware.objective_cost
+
+
+def test_more_candidates_per_iteration_keep_the_iteration_best():
+    rng = np.random.default_rng(11)
+    blocked = rng.random((30, 30)) < 0.15
+    blocked[1, 1] = blocked[28, 28] = False
+    cost = (rng.random((30, 30)) * 0.9).astype(np.float32)
+    cfg = PlannerConfig(seed=11, cost_weight=1.0, max_iterations=5, stagnation_limit=0)
+    field = cost_to_go(blocked, (28, 28), cell_cost=cost, cost_weight=1.0)
+    assert np.isfinite(field[1, 1])
+    region = make_region(blocked, np.isfinite(field))
+    runs = [run_colony(blocked, (1, 1), (28, 28), cfg, np.random.default_rng(11),
+                       region=region, field=field, cell_cost=cost, max_candidates=50,
+                       per_iteration=k) for k in (1, 4)]
+    one, four = runs
+    assert one.best_length == four.best_length
+    assert one.history.tolist() == four.history.tolist()
+    assert len(four.candidates) > len(one.candidates)
+    scores = [score for score, _, _ in four.candidates]
+    assert scores == sorted(scores)
+    assert {c.tobytes() for _, _, c in one.candidates} <= {c.tobytes()
+                                                           for _, _, c in four.candidates}

@@ -466,7 +466,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                initial_tau: NDArray[np.float32] | None = None,
                keep_tau: bool = False,
                cell_cost: NDArray[np.floating] | None = None,
-               resolution_m: float = 1.0) -> ColonyOutcome:
+               resolution_m: float = 1.0, per_iteration: int = 1) -> ColonyOutcome:
     """
     Run the colony from ``start`` to ``goal`` (``(row, col)`` cells of the region).
 
@@ -511,6 +511,9 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     resolution_m : float
         Cell size of the planning grid [m]: ``config.turn_weight`` [m/rad]
         is ``turn_weight / resolution_m`` cells per radian.
+    per_iteration : int
+        How many of each iteration's best distinct paths become candidates
+        (1: the iteration-best only).
 
     """
     if stop is None:
@@ -519,7 +522,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                               guide_cells=guide_cells, stop=own,
                               max_candidates=max_candidates, initial_tau=initial_tau,
                               keep_tau=keep_tau, cell_cost=cell_cost,
-                              resolution_m=resolution_m)
+                              resolution_m=resolution_m, per_iteration=per_iteration)
     blocked = np.asarray(blocked, dtype=bool)
     height, width = blocked.shape
     heuristic = HEURISTIC_REGISTRY[config.heuristic]
@@ -615,6 +618,13 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
             key = it_flat.tobytes()
             if key not in candidates:
                 candidates[key] = (it_score, iteration, region.to_cells(it_flat))
+            if per_iteration > 1:
+                # More of this iteration's best paths, for the final smoothed comparison.
+                for k in np.argsort(scores, kind='stable')[1:per_iteration]:
+                    extra = paths[int(k)].tobytes()
+                    if extra not in candidates:
+                        candidates[extra] = (float(scores[k]), iteration,
+                                             region.to_cells(paths[int(k)]))
             if it_score < best_length - _IMPROVEMENT_EPS:
                 best_length, best_iteration = it_score, iteration
                 best_flat = it_flat

@@ -60,6 +60,9 @@ __all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell', 
 
 # Colony paths kept for the final smoothed-length comparison (besides the guide's).
 _COLONY_CANDIDATES = 6
+# With cost_weight or turn_weight: colony candidates kept, and from each iteration.
+_WEIGHTED_CANDIDATES = 16
+_WEIGHTED_PER_ITERATION = 4
 # With optimal shortcuts: colony candidates smoothed optimally (besides the guide),
 # the best by their greedy-smoothed length.
 _OPTIMAL_FINALISTS = 2
@@ -374,6 +377,14 @@ class Planner:
         """Return ``cost_weight`` as the plan applies it: 0 without a cost layer."""
         return float(config.cost_weight) if self.grid.cost is not None else 0.0
 
+    def _candidate_options(self, config: PlannerConfig) -> dict:
+        # Length-only: the iteration-best paths; weighted: more of them, since the ants'
+        # raw score (the additive part of J) ranks the smoothed J less well than length.
+        if self._weighs(config):
+            return {'max_candidates': _WEIGHTED_CANDIDATES,
+                    'per_iteration': _WEIGHTED_PER_ITERATION}
+        return {'max_candidates': _COLONY_CANDIDATES}
+
     def _weighs(self, config: PlannerConfig) -> bool:
         """Tell whether the plan ranks by J rather than by length alone."""
         return self._cost_weight(config) > 0.0 or config.turn_weight > 0.0
@@ -536,10 +547,11 @@ class Planner:
         initial_tau = state.tau if state is not None and config.warm_start else None
         outcome = run_colony(pgrid.blocked, pgrid.start, goal, config, rng,
                              region=region, field=guide.field, guide_cells=guide.cells,
-                             stop=stop, max_candidates=_COLONY_CANDIDATES,
+                             stop=stop,
                              initial_tau=initial_tau, keep_tau=state is not None,
                              cell_cost=pgrid.cost,
-                             resolution_m=self.grid.resolution_m * pgrid.factor)
+                             resolution_m=self.grid.resolution_m * pgrid.factor,
+                             **self._candidate_options(config))
         if state is not None:
             state.region = region
             state.tau = outcome.tau
