@@ -230,7 +230,12 @@ def check_result(grid, start, goal, config, result):
         ref = plan(grid, s, g, config.replace(algorithm='astar', downsample_factor=1,
                                               max_planning_time_s=0.0))
         if config.downsample_factor == 1:
-            assert result.length_cells <= ref.length_cells + 1e-9
+            weighs = config.turn_weight > 0 or (config.cost_weight > 0 and grid.cost is not None)
+            if weighs:
+                # Ranked by J: never above A* + the same smoothing in J (not in length).
+                assert result.objective <= ref.objective + 1e-9
+            else:
+                assert result.length_cells <= ref.length_cells + 1e-9
 
 
 def check_case(grid, start, goal, values):
