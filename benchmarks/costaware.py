@@ -12,7 +12,8 @@ with the cost-aware settings (A* + the same smoothing).  Times are medians of
 seed 0.
 
 Run ``python benchmarks/costaware.py [--quick]``; it writes
-``benchmarks/results/costaware.md`` and ``costaware.png``.
+``benchmarks/results/costaware.md`` and ``costaware.png`` (``--quick``: 6 pairs,
+one repeat, into ``benchmarks/results/quick/``).
 """
 
 from __future__ import annotations
@@ -243,8 +244,9 @@ def costaware_markdown(quick: bool) -> tuple[list[str], dict[str, Any]]:
               'field / colony / smoothing [ms]']
     lines += md_table(header, rows)
     lines += ['', '### Summary against the targets', ''] + _summary(data)
-    figure = _figure(grid, data[0], data[0]['pair'],
-                     RESULTS / ('costaware_quick.png' if quick else 'costaware.png'))
+    out_dir = RESULTS / 'quick' if quick else RESULTS
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figure = _figure(grid, data[0], data[0]['pair'], out_dir / 'costaware.png')
     lines += ['', f'![length-only and cost-aware, pair {data[0]["pair"]}]({figure.name})']
     return lines, {'sweep': sweep_data, 'pairs': data}
 
@@ -292,7 +294,7 @@ def main(argv: list[str]) -> int:
     command = 'python benchmarks/costaware.py' + (' --quick' if quick else '')
     text = ['# Cost-aware planning (issue 10)', ''] + environment_lines(command) + [''] + body
     text += ['', f'(whole run {time.perf_counter() - t0:.0f} s)', '']
-    out = RESULTS / ('costaware_quick.md' if quick else 'costaware.md')
+    out = (RESULTS / 'quick' if quick else RESULTS) / 'costaware.md'
     out.write_text('\n'.join(text))
     print('\n'.join(text))
     return 0
