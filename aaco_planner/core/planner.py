@@ -44,22 +44,26 @@ from .astar import astar, path_length
 from .colony import ColonyOutcome, make_region, make_region_from_field, padded_free, \
     run_colony
 from .config import PlannerConfig, PRESETS
-from .errors import (GoalOccupiedError, GoalOutsideMapError, NoPathError, PlanningError,
-                     StartOccupiedError, StartOutsideMapError)
+from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidMapError, NoPathError,
+                     PlanningError,                      StartOccupiedError, StartOutsideMapError)
 from .field import cost_to_go, descend
 from .grid import GridMap
 from .heuristics import HEURISTIC_REGISTRY
 from .inflation import inflate_mask
 from .line_of_sight import segment_is_clear
+from .objective import cell_path_objective, path_clearance, path_objective
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
 from .smoothing import path_is_clear, smooth_path, smooth_paths
 from .stop import StopSignal
 
 __all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell',
-           'effective_config', 'coarsen']
+           'effective_config', 'coarsen', 'coarsen_cost']
 
 # Colony paths kept for the final smoothed-length comparison (besides the guide's).
 _COLONY_CANDIDATES = 6
+# With cost_weight or turn_weight: colony candidates kept, and from each iteration.
+_WEIGHTED_CANDIDATES = 16
+_WEIGHTED_PER_ITERATION = 4
 # A replan keeps the rest of the last path when its start is this close to it [cells].
 _LAST_PATH_REACH = 3.0
 # ... or the raw path when its nearest cell is this close [cells].
@@ -132,6 +136,20 @@ def coarsen(blocked: NDArray[np.bool_], factor: int) -> NDArray[np.bool_]:
     return padded.reshape(coarse_h, factor, coarse_w, factor).any(axis=(1, 3))
 
 
+def coarsen_cost(cost: NDArray[np.floating], factor: int) -> NDArray[np.float32]:
+    """
+    Return the cost layer coarser by ``factor``: a coarse cell costs the most of its cells.
+
+    Cells past the map edge cost 0 (the coarse cells they fall in are
+    blocked anyway, see :func:`coarsen`).
+    """
+    height, width = cost.shape
+    coarse_h, coarse_w = -(-height // factor), -(-width // factor)
+    padded = np.zeros((coarse_h * factor, coarse_w * factor), dtype=np.float32)
+    padded[:height, :width] = cost
+    return padded.reshape(coarse_h, factor, coarse_w, factor).max(axis=(1, 3))
+
+
 def _check_cell(grid: GridMap, cell: Sequence[int], which: str) -> tuple[int, int]:
     error = StartOutsideMapError if which == 'start' else GoalOutsideMapError
     try:
@@ -182,6 +200,10 @@ class _PlanningGrid(NamedTuple):
     start: tuple[int, int]
     goal: tuple[int, int]
     factor: int
+    #: The cost layer of the planning grid when the plan weighs it (cost_weight > 0).
+    cost: NDArray[np.float32] | None = None
+    #: ``cost_weight`` as the plan applies it (0 without a cost layer).
+    cost_weight: float = 0.0
 
 
 class _Guide(NamedTuple):
@@ -313,6 +335,17 @@ class Planner:
     replan_cache_mb : float
         Memory bound of the per-goal :class:`ReplanCache` [MB]; 0 (the
         default) caches nothing.
+    raw_grid : GridMap, optional
+        The map before inflation (same shape and geometry): when given, the
+        results carry the path's clearance (``clearance_min_m``,
+        ``clearance_mean_m``), the distance to its obstacle cells.
+
+    Notes
+    -----
+    The cost layer is ``grid.cost`` (see :func:`.costs.cost_layer`); with
+    ``cost_weight`` or ``turn_weight`` > 0 every stage works on the one
+    objective J of :func:`.objective.path_objective` (module notes of
+    :func:`plan`).
 
     Examples
     --------
@@ -323,8 +356,10 @@ class Planner:
 
     """
 
-    def __init__(self, grid: GridMap, replan_cache_mb: float = 0.0) -> None:
+    def __init__(self, grid: GridMap, replan_cache_mb: float = 0.0, *,
+                 raw_grid: GridMap | None = None) -> None:
         self.grid = grid
+        self.raw_grid = self._checked_raw(raw_grid)
         self._free_padded: NDArray[np.uint8] | None = None
         self.cache = ReplanCache(replan_cache_mb)
         # Plans may run on several threads at once; the cache is shared.
@@ -336,12 +371,28 @@ class Planner:
             self._free_padded = padded_free(self.grid.blocked)
         return self._free_padded
 
+    def _checked_raw(self, raw_grid: GridMap | None) -> GridMap | None:
+        if raw_grid is None:
+            return None
+        grid = self.grid
+        if raw_grid.shape != grid.shape or (raw_grid.resolution_m, raw_grid.origin_x_m,
+                                            raw_grid.origin_y_m) != (
+                grid.resolution_m, grid.origin_x_m, grid.origin_y_m):
+            raise InvalidMapError(
+                f'raw_grid ({raw_grid.height} x {raw_grid.width} at {raw_grid.resolution_m} m, '
+                f'origin ({raw_grid.origin_x_m}, {raw_grid.origin_y_m})) does not match the '
+                f'planning grid ({grid.height} x {grid.width} at {grid.resolution_m} m, '
+                f'origin ({grid.origin_x_m}, {grid.origin_y_m}))')
+        return raw_grid
+
     def plan(self, start_cell: Sequence[int], goal_cell: Sequence[int],
              config: PlannerConfig | None = None, *,
              should_stop: Callable[[], bool] | None = None,
-             budget_s: Callable[[], float] | None = None) -> PlanResult:
+             budget_s: Callable[[], float] | None = None,
+             raw_grid: GridMap | None = None) -> PlanResult:
         """Plan from ``start_cell`` to ``goal_cell``; see :func:`plan`."""
         t_begin = time.perf_counter()
+        raw = self._checked_raw(raw_grid) if raw_grid is not None else self.raw_grid
         config = effective_config(config if config is not None else PlannerConfig())
 
         def deadline() -> float | None:
@@ -349,8 +400,29 @@ class Planner:
             return t_begin + budget if budget > 0 else None
 
         with StopSignal(should_stop, deadline) as stop:
-            return self._plan(start_cell, goal_cell, config, stop, t_begin, should_stop,
-                              budget_s)
+            result = self._plan(start_cell, goal_cell, config, stop, t_begin, should_stop,
+                                budget_s)
+        if raw is not None and math.isnan(result.clearance_min_m):
+            low, mean = path_clearance(result.waypoints_world, raw)
+            result = replace(result, clearance_min_m=low, clearance_mean_m=mean,
+                             time_total_s=time.perf_counter() - t_begin)
+        return result
+
+    def _cost_weight(self, config: PlannerConfig) -> float:
+        """Return ``cost_weight`` as the plan applies it: 0 without a cost layer."""
+        return float(config.cost_weight) if self.grid.cost is not None else 0.0
+
+    def _candidate_options(self, config: PlannerConfig) -> dict:
+        # Length-only: the iteration-best paths; weighted: more of them, since the ants'
+        # raw score (the additive part of J) ranks the smoothed J less well than length.
+        if self._weighs(config):
+            return {'max_candidates': _WEIGHTED_CANDIDATES,
+                    'per_iteration': _WEIGHTED_PER_ITERATION}
+        return {'max_candidates': _COLONY_CANDIDATES}
+
+    def _weighs(self, config: PlannerConfig) -> bool:
+        """Tell whether the plan ranks by J rather than by length alone."""
+        return self._cost_weight(config) > 0.0 or config.turn_weight > 0.0
 
     def _plan(self, start_cell, goal_cell, config: PlannerConfig, stop: StopSignal,
               t_begin: float, should_stop, budget_s) -> PlanResult:
@@ -409,14 +481,17 @@ class Planner:
                        notes: list[str]) -> _PlanningGrid:
         blocked = self.grid.blocked
         factor = config.downsample_factor
+        weight = self._cost_weight(config)
+        cost = self.grid.cost if weight > 0.0 else None
         if factor > 1:
             coarse = coarsen(blocked, factor)
             c_start = _coarse_endpoint(blocked, coarse, ends.start, factor)
             c_goal = _coarse_endpoint(blocked, coarse, ends.goal, factor)
             if c_start is not None and c_goal is not None and c_start != c_goal:
-                return _PlanningGrid(coarse, c_start, c_goal, factor)
+                return _PlanningGrid(coarse, c_start, c_goal, factor,
+                                     None if cost is None else coarsen_cost(cost, factor), weight)
             notes.append('planned at full resolution (endpoints do not fit the coarse grid)')
-        return _PlanningGrid(blocked, ends.start, ends.goal, 1)
+        return _PlanningGrid(blocked, ends.start, ends.goal, 1, cost, weight)
 
     def _guide(self, pgrid: _PlanningGrid, config: PlannerConfig, stop: StopSignal,
                times: dict[str, float]) -> tuple[_Guide, _PlanningGrid]:
@@ -429,18 +504,18 @@ class Planner:
         heuristic_field = HEURISTIC_REGISTRY[config.heuristic].needs_field
         wants_guide = config.algorithm in ('aaco', 'astar')
         corridor = config.corridor_radius_cells > 0 and config.algorithm == 'aaco'
-        # The field serves the colony's heuristic and, with 8 moves and no corridor, gives
-        # the guide too; 'astar' (guide + smoothing) takes the same guide as 'aaco', so
+        # The field (8- or 16-connected, as astar_connectivity says) serves the colony's
+        # heuristic and, without a corridor, gives the guide too: a walk down it is an
+        # optimal path; 'astar' (guide + smoothing) takes the same guide as 'aaco', so
         # A*-ACO is never longer than it.
-        field_guide = (heuristic_field and config.astar_connectivity == 8
-                       and config.corridor_radius_cells == 0)
+        field_guide = heuristic_field and config.corridor_radius_cells == 0
         wants_field = heuristic_field and (config.algorithm == 'aaco' or (
             config.algorithm == 'astar' and field_guide))
         cells = cost = field = mask = None
         state = None
         tail = None
         reused = False
-        rest = (pgrid.factor,)
+        rest = _cache_rest(pgrid, config)
         cacheable = wants_field and not corridor and self.cache.max_bytes > 0
         if cacheable:
             with self._cache_lock:
@@ -455,11 +530,14 @@ class Planner:
                     tail = pgrid.goal
                     pgrid = pgrid._replace(goal=cached_goal)
         t0 = time.perf_counter()
-        # A* runs when the guide cannot come from the field: 16-connected moves, a corridor
-        # (the field is then computed inside it), or no field at all.
+        # A* runs when the guide cannot come from the field: a corridor (the field is then
+        # computed inside it) or no field at all.
         if wants_guide and not (field_guide and wants_field):
             cells, cost = astar(pgrid.blocked, pgrid.start, pgrid.goal, stop=stop,
-                                connectivity=config.astar_connectivity)
+                                connectivity=config.astar_connectivity,
+                                cell_cost=pgrid.cost, cost_weight=pgrid.cost_weight)
+            if pgrid.cost_weight > 0.0:
+                cost = path_length(cells)
             times['astar'] = time.perf_counter() - t0
         if corridor and cells is not None:
             mask = np.zeros(pgrid.blocked.shape, dtype=bool)
@@ -471,6 +549,8 @@ class Planner:
                 # float32: half the memory, and what the cache keeps (cold and reused
                 # plans see the same field).
                 field = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop, node_mask=mask,
+                                   connectivity=config.astar_connectivity,
+                                   cell_cost=pgrid.cost, cost_weight=pgrid.cost_weight,
                                    dtype=np.float32)
                 if cacheable:
                     state = _GoalState(field)
@@ -482,7 +562,9 @@ class Planner:
             mask = None  # the region comes from the field itself
             if cells is None and wants_guide:
                 t1 = time.perf_counter()
-                cells = descend(field, pgrid.start, blocked=pgrid.blocked)
+                cells = descend(field, pgrid.start, blocked=pgrid.blocked,
+                                connectivity=config.astar_connectivity,
+                                cell_cost=pgrid.cost, cost_weight=pgrid.cost_weight)
                 cost = path_length(cells)
                 times['astar'] = time.perf_counter() - t1
         return _Guide(cells, cost, field, mask, state, reused, tail), pgrid
@@ -513,8 +595,10 @@ class Planner:
         initial_tau = state.dense_tau(region) if warm and guide.reused else None
         outcome = run_colony(pgrid.blocked, pgrid.start, goal, config, rng,
                              region=region, field=guide.field, guide_cells=guide.cells,
-                             stop=stop, max_candidates=_COLONY_CANDIDATES,
-                             initial_tau=initial_tau, keep_tau=warm)
+                             stop=stop, initial_tau=initial_tau, keep_tau=warm,
+                             cell_cost=pgrid.cost,
+                             resolution_m=self.grid.resolution_m * pgrid.factor,
+                             **self._candidate_options(config))
         if warm:
             state.keep_tau(outcome.tau, region)
         times['colony'] = time.perf_counter() - t0
@@ -557,26 +641,38 @@ class Planner:
         t0 = time.perf_counter()
         factor = pgrid.factor
         blocked = self.grid.blocked
+        weight = pgrid.cost_weight
+        weighs = self._weighs(config)
+        turn_cells = config.turn_weight / (self.grid.resolution_m * factor)
+        fine_cost = self.grid.cost if weight > 0.0 else None
+
+        def rank(points: NDArray[np.intp]) -> float:
+            # J on the planning grid [cells]; the length when nothing is weighed.
+            if not weighs:
+                return path_length(points)
+            return cell_path_objective(points, pgrid.cost, weight, turn_cells)
+
         # The final smoothing completes even when the budget has run out; only a
         # cancellation stops it.
         with StopSignal(should_stop) as cancel_only:
             raws = [raw for raw, _, _ in candidates]
             smoothed_all, fell_back = smooth_paths(
                 pgrid.blocked, raws, config.smoothing, config.los_sample_step, 'greedy',
-                stop=cancel_only, return_fallback=True)
+                cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
+                return_fallback=True)
             if config.shortcut == 'optimal':
                 # Optimal shortcutting costs tens of ms a long path: rank the colony's
-                # candidates by their greedy-smoothed length, then smooth the guide and
-                # the best few optimally.
+                # candidates by their greedy-smoothed length (J), then smooth the guide
+                # and the best few optimally.
                 order = sorted(range(1 if guide.cells is not None else 0, len(candidates)),
-                               key=lambda k: path_length(smoothed_all[k]))
+                               key=lambda k: rank(smoothed_all[k]))
                 finalists = ([0] if guide.cells is not None else []) + \
                     order[:_OPTIMAL_FINALISTS]
                 candidates = [candidates[k] for k in finalists]
                 smoothed_all, fell_back = smooth_paths(
                     pgrid.blocked, [raws[k] for k in finalists], config.smoothing,
-                    config.los_sample_step, 'optimal', stop=cancel_only,
-                    return_fallback=True)
+                    config.los_sample_step, 'optimal', cell_cost=pgrid.cost,
+                    cost_weight=weight, stop=cancel_only, return_fallback=True)
             best = None
             for (raw, source, iteration), smoothed, fb in zip(candidates, smoothed_all,
                                                               fell_back):
@@ -585,9 +681,16 @@ class Planner:
                     smoothed, fb2 = smooth_path(
                         blocked, _join(ends.start, _to_fine(smoothed, factor), ends.goal),
                         config.smoothing, config.los_sample_step, config.shortcut,
-                        stop=cancel_only, return_fallback=True)
+                        cell_cost=fine_cost, cost_weight=weight, stop=cancel_only,
+                        return_fallback=True)
                     fb = fb or fb2
-                key = (path_length(smoothed), path_length(raw))
+                if weighs:
+                    # The one objective J [m] of the returned waypoints.
+                    objective = path_objective(self.grid.cells_to_world(smoothed), self.grid,
+                                               weight, config.turn_weight).objective
+                    key = (objective, path_length(raw))
+                else:
+                    key = (path_length(smoothed), path_length(raw))
                 if best is None or key < best[0]:
                     best = (key, raw, smoothed, source, iteration, fb)
             cancel_only.check('smoothing')
@@ -598,7 +701,7 @@ class Planner:
                 state.last_path = np.asarray(smoothed, dtype=np.int32)
                 state.last_raw = np.asarray(raw, dtype=np.int32)
             with self._cache_lock:
-                self.cache.store((pgrid.factor,), pgrid.goal, state)
+                self.cache.store(_cache_rest(pgrid, config), pgrid.goal, state)
         if config.smoothing != 'sampled' and not path_is_clear(blocked, smoothed):
             # A safety net: by construction this does not happen; if it ever does,
             # the full-resolution plan is the one to trust.
@@ -649,11 +752,13 @@ class Planner:
         length_cells = path_length(smoothed)
         if notes:
             reason = f'{reason} ({"; ".join(notes)})'
+        world = grid.cells_to_world(smoothed)
+        objective = path_objective(world, grid, self._cost_weight(config), config.turn_weight)
         return PlanResult(
             status=status, reason=reason,
             raw_cells=np.asarray(raw, dtype=np.intp),
             waypoints_cells=np.asarray(smoothed, dtype=np.intp),
-            waypoints_world=grid.cells_to_world(smoothed),
+            waypoints_world=world,
             length_cells=length_cells, length_m=length_cells * grid.resolution_m,
             raw_length_cells=path_length(raw), astar_length_cells=astar_len,
             iterations=int(iteration),
@@ -670,13 +775,21 @@ class Planner:
             start_cell=ends.start, goal_cell=ends.goal,
             requested_start_cell=ends.requested_start,
             requested_goal_cell=ends.requested_goal, source=source, pheromone=pheromone,
-            shortcut_fell_back=shortcut_fell_back, reused=reused)
+            shortcut_fell_back=shortcut_fell_back, reused=reused,
+            objective=objective.objective, objective_length_m=objective.length_m,
+            objective_cost=objective.cost, objective_turn=objective.turn)
+
+
+def _cache_rest(pgrid: _PlanningGrid, config: PlannerConfig) -> tuple:
+    """Return what a cached field depends on besides the map and the goal."""
+    return (pgrid.factor, pgrid.cost_weight, config.astar_connectivity)
 
 
 def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
          config: PlannerConfig | None = None, *,
          should_stop: Callable[[], bool] | None = None,
-         budget_s: Callable[[], float] | None = None) -> PlanResult:
+         budget_s: Callable[[], float] | None = None,
+         raw_grid: GridMap | None = None) -> PlanResult:
     """
     Plan a collision-free path on an inflated grid.
 
@@ -695,6 +808,9 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
         Returns the current time budget [s] (0 is none), read while the plan
         runs, so a changed budget applies at once; default
         ``config.max_planning_time_s``.
+    raw_grid : GridMap, optional
+        The map before inflation (same geometry as ``grid``): the result then
+        carries the path's clearance; NaN without it.
 
     Returns
     -------
@@ -725,9 +841,20 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
     segments, and a last smoothing pass runs on the full grid; every segment
     is still clear on the full grid.
 
+    With ``cost_weight`` > 0 (and a cost layer ``grid.cost``) or
+    ``turn_weight`` > 0 the plan optimises J = length + cost_weight *
+    integral of cost ds + turn_weight * turning
+    (:func:`.objective.path_objective`): the guide and the cost-to-go field
+    weigh each step by ``1 + cost_weight * mean cost`` of its cells, so do
+    the ants' moves and the detour heuristic; smoothing takes a shortcut only
+    when it does not raise length + cost_weight * cost; the candidate with
+    the lowest J is returned (the guide + the same smoothing among them).
+    With both weights 0 the plan is the length-only one, exactly.  On a
+    coarse grid a coarse cell costs the most of its cells.
+
     """
     return Planner(grid).plan(start_cell, goal_cell, config, should_stop=should_stop,
-                              budget_s=budget_s)
+                              budget_s=budget_s, raw_grid=raw_grid)
 
 
 def _rest(budget_s, t_begin: float):
