@@ -319,7 +319,7 @@ def test_budget_out_in_the_colony_gives_timeout_with_a_safe_path():
     result = plan(grid, (0, 0), (59, 59), config)
     assert time.perf_counter() - t0 < 5.0
     assert result.status == 'timeout'
-    assert 'budget ran out' in result.reason
+    assert 'ran out' in result.reason and 'max_planning_time' in result.reason
     assert_consistent(grid, result, (0, 0), (59, 59))
     assert result.iterations_run < 10000
     ref = plan(grid, (0, 0), (59, 59), PlannerConfig(algorithm='astar'))
