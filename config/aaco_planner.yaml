@@ -17,13 +17,15 @@
     rho: 0.9
     # pheromone deposit constant Q (range (0, 1e+06])
     q: 1.0
-    # ants per iteration M (range [1, 1000])
-    ant_count: 50
+    # ants per iteration M (the paper: 50; 20 measured as short and faster with the detour
+    # heuristic) (range [1, 1000])
+    ant_count: 20
     # iteration limit (range [1, 10000])
     max_iterations: 100
-    # moves of the A* guide: 8 (the paper) or 16 (ours: knight moves too, each crossing only
-    # free cells; paths nearer straight lines, which smooth shorter) (range [8, 16])
-    astar_connectivity: 8
+    # moves of the guide (A* or the cost-to-go field it walks down): 8 (the paper) or 16
+    # (ours: knight moves too, each crossing only free cells; paths nearer straight lines,
+    # which smooth shorter) (range [8, 16])
+    astar_connectivity: 16
     # improvement 1: seed pheromone on the A* path (tau_astar) over tau_base
     astar_init: true
     # initial pheromone tau_0 on every edge (range (0, 1e+06])
@@ -55,8 +57,9 @@
     # paper's sampled test, or none (one of: exact, sampled, none)
     smoothing: 'exact'
     # how smoothing picks shortcuts: greedy (the paper: farthest visible point) or optimal
-    # (shortest chain of mutually visible path points; ours) (one of: greedy, optimal)
-    shortcut: 'greedy'
+    # (ours: the shortest chain of mutually visible path points, for the guide and the two
+    # colony paths that smooth shortest greedily) (one of: greedy, optimal)
+    shortcut: 'optimal'
     # the length that scores an ant (deposit, iteration best, elite, stagnation): raw (the
     # paper: its 8-connected length) or smoothed (ours: after greedy shortcutting with the
     # smoothing test; shorter paths, several times slower) (one of: raw, smoothed)

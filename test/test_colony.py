@@ -96,7 +96,7 @@ def test_outcome_valid_on_random_maps(seed, heuristic):
 def test_traditional_aco_valid():
     blocked, _, _ = _connected_map(3)
     out = _run(blocked, (0, 0), (13, 13), 1, **_trad(max_iterations=5))
-    assert out.iterations_run == 5 and out.ants_total == 5 * 50
+    assert out.iterations_run == 5 and out.ants_total == 5 * PlannerConfig().ant_count
     assert_valid_outcome(blocked, out, (0, 0), (13, 13))
 
 
@@ -147,9 +147,9 @@ def test_unreachable_goal_no_ant_arrives_and_says_so():
 
 def test_same_seed_same_outcome_different_seeds_differ():
     blocked, cells, _ = _connected_map(2, size=30, density=0.2)
-    a = _run(blocked, (0, 0), (29, 29), 5, guide=cells, **_trad(max_iterations=4))
-    b = _run(blocked, (0, 0), (29, 29), 5, guide=cells, **_trad(max_iterations=4))
-    c = _run(blocked, (0, 0), (29, 29), 6, guide=cells, **_trad(max_iterations=4))
+    a = _run(blocked, (0, 0), (29, 29), 5, guide=cells, **_trad(max_iterations=4, ant_count=50))
+    b = _run(blocked, (0, 0), (29, 29), 5, guide=cells, **_trad(max_iterations=4, ant_count=50))
+    c = _run(blocked, (0, 0), (29, 29), 6, guide=cells, **_trad(max_iterations=4, ant_count=50))
     assert np.array_equal(a.history, b.history) and np.array_equal(a.pheromone, b.pheromone)
     assert not np.array_equal(a.pheromone, c.pheromone)
 

@@ -41,21 +41,23 @@ def test_choice_tables():
 
 def test_paper_parameters_by_default_and_the_paper_preset():
     cfg = PlannerConfig()
+    # The paper's colony parameters, 20 ants (measured as short, and faster).
     assert (cfg.alpha, cfg.beta, cfg.rho, cfg.q, cfg.ant_count, cfg.max_iterations) == \
-        (1.0, 7.0, 0.9, 1.0, 50, 100)
+        (1.0, 7.0, 0.9, 1.0, 20, 100)
+    assert (cfg.astar_connectivity, cfg.shortcut) == (16, 'optimal')
     assert (cfg.tau_base, cfg.tau_astar, cfg.elite_weight, cfg.pruning_k) == (2.0, 15.0, 2.0, 5)
     assert cfg.algorithm == 'aaco' and cfg.smoothing == 'exact' and cfg.astar_init
     # The default heuristic is ours (the paper's dies on large maps); the paper
     # preset has the paper's rules.
     assert cfg.heuristic == 'detour'
     paper = PlannerConfig.preset('paper')
-    assert (paper.heuristic, paper.astar_connectivity, paper.shortcut, paper.deposit_length) \
-        == ('bidirectional_enhanced', 8, 'greedy', 'raw')
+    assert (paper.heuristic, paper.astar_connectivity, paper.shortcut, paper.deposit_length,
+            paper.ant_count) == ('bidirectional_enhanced', 8, 'greedy', 'raw', 50)
     assert PlannerConfig.preset('aaco') == paper
     assert PlannerConfig.preset('default') == cfg
 
 
-@pytest.mark.parametrize('name', sorted(PRESETS))
+@pytest.mark.parametrize('name', sorted(set(PRESETS) - {'default'}))
 def test_presets_keep_paper_parameters(name):
     cfg = PlannerConfig.preset(name)
     assert (cfg.alpha, cfg.beta, cfg.rho, cfg.q, cfg.ant_count, cfg.max_iterations) == \

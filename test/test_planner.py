@@ -422,7 +422,8 @@ def test_corridor_paths_clear(radius):
     grid = _connected(40, 30, 0.2)
     result = plan(grid, (0, 0), (29, 29), PlannerConfig(corridor_radius_cells=radius, **FAST))
     assert_consistent(grid, result, (0, 0), (29, 29))
-    astar_cells, _ = astar(grid.blocked, (0, 0), (29, 29))
+    astar_cells, _ = astar(grid.blocked, (0, 0), (29, 29),
+                           connectivity=PlannerConfig().astar_connectivity)
     # Every raw cell lies within the corridor around the A* path.
     d = np.hypot(*(result.raw_cells[:, None, :] - astar_cells[None, :, :]).transpose(2, 0, 1))
     assert np.all(d.min(axis=1) <= radius + 1e-9)

@@ -166,7 +166,7 @@ def test_cache_memory_bound_and_lru_order():
         assert planner.cache.nbytes <= planner.cache.max_bytes
     assert len(planner.cache) == 2
     # The oldest goal was dropped; the newest two are there.
-    key = (1, 0.0, 8)  # downsample factor, cost_weight, connectivity
+    key = (1, 0.0, PlannerConfig().astar_connectivity)  # factor, cost_weight, connectivity
     assert planner.cache.lookup(key, goals[0]) is None or goals[0] == goals[1]
     assert planner.cache.lookup(key, goals[2]) is not None
 

@@ -48,11 +48,14 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
     ConfigField('beta', float, 7.0, 'heuristic exponent beta', 0.0, 20.0),
     ConfigField('rho', float, 0.9, 'pheromone evaporation rate rho', 0.0, 1.0),
     ConfigField('q', float, 1.0, 'pheromone deposit constant Q', 0.0, 1e6, min_exclusive=True),
-    ConfigField('ant_count', int, 50, 'ants per iteration M', 1, 1000),
+    ConfigField('ant_count', int, 20,
+                'ants per iteration M (the paper: 50; 20 measured as short and faster with '
+                'the detour heuristic)', 1, 1000),
     ConfigField('max_iterations', int, 100, 'iteration limit', 1, 10000),
-    ConfigField('astar_connectivity', int, 8,
-                'moves of the A* guide: 8 (the paper) or 16 (ours: knight moves too, each '
-                'crossing only free cells; paths nearer straight lines, which smooth shorter)',
+    ConfigField('astar_connectivity', int, 16,
+                'moves of the guide (A* or the cost-to-go field it walks down): 8 (the paper) '
+                'or 16 (ours: knight moves too, each crossing only free cells; paths nearer '
+                'straight lines, which smooth shorter)',
                 8, 16),
     ConfigField('astar_init', bool, True,
                 'improvement 1: seed pheromone on the A* path (tau_astar) over tau_base'),
@@ -83,9 +86,10 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
     ConfigField('smoothing', str, 'exact',
                 'improvement 3: line-of-sight shortcutting with the exact (every touched cell) '
                 'or the paper\'s sampled test, or none', choices=SMOOTHING_MODES),
-    ConfigField('shortcut', str, 'greedy',
+    ConfigField('shortcut', str, 'optimal',
                 'how smoothing picks shortcuts: greedy (the paper: farthest visible point) or '
-                'optimal (shortest chain of mutually visible path points; ours)',
+                'optimal (ours: the shortest chain of mutually visible path points, for the '
+                'guide and the two colony paths that smooth shortest greedily)',
                 choices=SHORTCUT_MODES),
     ConfigField('deposit_length', str, 'raw',
                 'the length that scores an ant (deposit, iteration best, elite, stagnation): '
@@ -308,6 +312,7 @@ _PAPER = {
     'shortcut': 'greedy',
     'astar_connectivity': 8,
     'deposit_length': 'raw',
+    'ant_count': 50,
 }
 
 PRESETS: dict[str, dict[str, Any]] = {

@@ -59,6 +59,9 @@ from .stop import StopSignal
 __all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell',
            'effective_config', 'coarsen', 'coarsen_cost']
 
+# What algorithm='aco' forces off (the paper's baseline); its colony parameters stay.
+_TRADITIONAL_SWITCHES = ('algorithm', 'astar_init', 'heuristic', 'elite_weight', 'pruning_k',
+                         'stagnation_limit', 'smoothing')
 # Colony paths kept for the final smoothed-length comparison (besides the guide's).
 _COLONY_CANDIDATES = 6
 # With cost_weight or turn_weight: colony candidates kept, and from each iteration.
@@ -86,7 +89,8 @@ def effective_config(config: PlannerConfig) -> PlannerConfig:
     beta, rho, Q, ants and iterations are kept.
     """
     if config.algorithm == 'aco':
-        return config.replace(**PRESETS['traditional'])
+        return config.replace(**{name: value for name, value in PRESETS['traditional'].items()
+                                 if name in _TRADITIONAL_SWITCHES})
     return config
 
 
@@ -696,6 +700,8 @@ class Planner:
             cancel_only.check('smoothing')
         times['smoothing'] = time.perf_counter() - t0
         _, raw, smoothed, source, iteration, fell = best
+        if config.smoothing != 'none':
+            smoothed = _drop_collinear(smoothed)
         if state is not None:
             if pgrid.factor == 1 and guide.tail is None:
                 state.last_path = np.asarray(smoothed, dtype=np.int32)
@@ -936,6 +942,28 @@ def _rest_of_last_raw(blocked: NDArray[np.bool_], raw: NDArray[np.integer] | Non
     except PlanningError:
         return None
     return np.vstack([join[:-1], cells[j:]])
+
+
+def _drop_collinear(points: NDArray[np.intp]) -> NDArray[np.intp]:
+    """
+    Drop waypoints that lie on the segment between their neighbours.
+
+    Optimal shortcutting may keep such points (equal lengths tie); the segment
+    through them touches exactly the cells its two pieces touch, so the path
+    and its clearance are unchanged.
+    """
+    pts = np.asarray(points, dtype=np.intp)
+    if len(pts) < 3:
+        return pts
+    keep = [0]
+    for k in range(1, len(pts) - 1):
+        a, b, c = pts[keep[-1]], pts[k], pts[k + 1]
+        ab, bc = b - a, c - b
+        straight = ab[0] * bc[1] - ab[1] * bc[0] == 0 and ab[0] * bc[0] + ab[1] * bc[1] > 0
+        if not straight:
+            keep.append(k)
+    keep.append(len(pts) - 1)
+    return pts[keep]
 
 
 def _is_move(blocked: NDArray[np.bool_], a: tuple[int, int], b: tuple[int, int]) -> bool:
