@@ -110,6 +110,12 @@
     # obstacles are inflated by this radius before planning (a cell is blocked when its centre
     # lies within the radius of an obstacle cell centre) [m] (range [0, 10])
     robot_radius: 0.3
+    # cost layer (Nav2's inflation layer): cells between robot_radius and this distance from
+    # an obstacle cost exp(-cost_scaling_factor (d - robot_radius)); used with cost_weight >
+    # 0; at most robot_radius is no gradient [m] (range [0, 10])
+    inflation_radius: 0.0
+    # decay of the inflation cost with distance (Nav2's name) [1/m] (range [0, 100])
+    cost_scaling_factor: 3.0
     # OccupancyGrid values >= this are obstacles (0..100 scale) (range [1, 100])
     occupied_threshold: 65
     # plan through unknown (-1) cells; when false they are obstacles

@@ -170,7 +170,7 @@ def test_snapshot_maps_ros_names_to_core_fields_and_is_immutable():
     assert settings.config.beta == 5.0
     assert settings.robot_radius_m == 0.45
     assert settings.path_resolution_m == 0.2
-    assert settings.map_key() == (0.45, 65, False)
+    assert settings.map_key() == (0.45, 65, False, 0.0, 3.0)
     with pytest.raises(TypeError):
         settings.values['beta'] = 1.0
     with pytest.raises(Exception):

@@ -205,8 +205,16 @@ def _grid_message(values: NDArray[np.int8], resolution_m: float, origin_x_m: flo
 
 
 def occupancy_grid_from_grid(grid: GridMap, frame_id: str, stamp=None) -> OccupancyGrid:
-    """Return ``grid`` as an ``OccupancyGrid``: 100 where blocked, 0 where free."""
+    """
+    Return ``grid`` as an ``OccupancyGrid``: 100 where blocked, 0 where free.
+
+    With a cost layer, a free cell carries its cost as 0..98 (``round(98 cost)``),
+    so RViz's costmap colour scheme shows it.
+    """
     values = np.where(grid.blocked, np.int8(100), np.int8(0))
+    if grid.cost is not None:
+        scaled = np.rint(np.asarray(grid.cost, dtype=np.float64) * 98.0).astype(np.int8)
+        values = np.where(grid.blocked, values, scaled)
     return _grid_message(values, grid.resolution_m, grid.origin_x_m, grid.origin_y_m,
                          frame_id, stamp)
 

@@ -112,6 +112,13 @@ _ROS_PARAMETERS: tuple[ParameterSpec, ...] = (
                   'obstacles are inflated by this radius before planning (a cell is blocked '
                   'when its centre lies within the radius of an obstacle cell centre) [m]',
                   0.0, 10.0),
+    ParameterSpec('inflation_radius', float, 0.0,
+                  'cost layer (Nav2\'s inflation layer): cells between robot_radius and this '
+                  'distance from an obstacle cost exp(-cost_scaling_factor (d - robot_radius)); '
+                  'used with cost_weight > 0; at most robot_radius is no gradient [m]',
+                  0.0, 10.0),
+    ParameterSpec('cost_scaling_factor', float, 3.0,
+                  'decay of the inflation cost with distance (Nav2\'s name) [1/m]', 0.0, 100.0),
     ParameterSpec('occupied_threshold', int, 65,
                   'OccupancyGrid values >= this are obstacles (0..100 scale)', 1, 100),
     ParameterSpec('allow_unknown', bool, False,
@@ -174,7 +181,8 @@ PARAMETERS: tuple[ParameterSpec, ...] = _core_parameters() + _ROS_PARAMETERS
 PARAMETER_BY_NAME: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
 
 #: Parameters that change how the received map is turned into the planning grid.
-MAP_SETTINGS = ('robot_radius', 'occupied_threshold', 'allow_unknown')
+MAP_SETTINGS = ('robot_radius', 'inflation_radius', 'cost_scaling_factor', 'occupied_threshold',
+                'allow_unknown')
 
 _TYPE_NAMES = {bool: 'bool', int: 'integer', float: 'double', str: 'string'}
 
@@ -226,6 +234,8 @@ class PlannerSettings:
         The algorithm configuration.
     robot_radius_m : float
         Inflation radius [m].
+    inflation_radius_m, cost_scaling_factor : float
+        The cost layer's gradient (Nav2's inflation-layer names).
     occupied_threshold : int
         OccupancyGrid values at or above it are obstacles.
     allow_unknown : bool
@@ -249,6 +259,8 @@ class PlannerSettings:
 
     config: PlannerConfig
     robot_radius_m: float
+    inflation_radius_m: float
+    cost_scaling_factor: float
     occupied_threshold: int
     allow_unknown: bool
     path_resolution_m: float
@@ -259,9 +271,10 @@ class PlannerSettings:
     replan_cache_mb: float
     values: Mapping[str, Any]
 
-    def map_key(self) -> tuple[float, int, bool]:
+    def map_key(self) -> tuple:
         """Return the settings that decide the planning grid of a map."""
-        return (self.robot_radius_m, self.occupied_threshold, self.allow_unknown)
+        return (self.robot_radius_m, self.occupied_threshold, self.allow_unknown,
+                self.inflation_radius_m, self.cost_scaling_factor)
 
 
 def _format_bound(value: float) -> str:
@@ -402,6 +415,8 @@ def settings_from_values(values: Mapping[str, Any]) -> PlannerSettings:
     return PlannerSettings(
         config=config,
         robot_radius_m=float(merged['robot_radius']),
+        inflation_radius_m=float(merged['inflation_radius']),
+        cost_scaling_factor=float(merged['cost_scaling_factor']),
         occupied_threshold=int(merged['occupied_threshold']),
         allow_unknown=bool(merged['allow_unknown']),
         path_resolution_m=float(merged['path_resolution']),

@@ -124,6 +124,7 @@ from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from aaco_planner.core.budget import estimate_plan_memory_mb
+from aaco_planner.core.costs import cost_layer
 from aaco_planner.core.endpoints import path_with_exact_ends
 from aaco_planner.core import jit
 from aaco_planner.core.errors import GoalOutsideMapError
@@ -555,11 +556,20 @@ class AacoPlannerNode(Node):
                 f'planning on this {original.width} x {original.height} map needs an estimated '
                 f'{estimate:.0f} MiB per plan, over max_planning_memory_mb = '
                 f'{settings.max_planning_memory_mb:g} MiB')
-        inflated = inflate(original, settings.robot_radius_m)
+        if settings.inflation_radius_m > settings.robot_radius_m or original.cost is not None:
+            # The cost layer: the map's own costs (a Nav2 costmap) and our inflation gradient.
+            cost = cost_layer(original.blocked, original.resolution_m, settings.robot_radius_m,
+                              settings.inflation_radius_m, settings.cost_scaling_factor,
+                              original.cost)
+            original_costed = original.with_cost(cost)
+        else:
+            original_costed = original
+        inflated = inflate(original_costed, settings.robot_radius_m)
         return _MapState(msg=msg, frame_id=msg.header.frame_id, original=original,
                          inflated=inflated, key=settings.map_key(),
                          free_cells=_free_cells(inflated),
-                         planner=Planner(inflated, settings.replan_cache_mb))
+                         planner=Planner(inflated, settings.replan_cache_mb,
+                                         raw_grid=original))
 
     def _publish_inflated(self, state: _MapState, elapsed_s: float, what: str) -> None:
         grid = state.inflated
@@ -962,9 +972,12 @@ class AacoPlannerNode(Node):
         iterations_run = result.iterations_run if result is not None else 0
         dead_ants = result.dead_ants if result is not None else 0
         if result is not None:
-            best = 'A*' if result.source == 'astar' else f'the {result.source}'
-            search = (f'{iterations_run} iterations run, best from {best} '
-                      f'(iteration {iterations}), {dead_ants} dead ants')
+            best = {'astar': 'the guide (A*)', 'colony': 'the colony',
+                    'last_plan': 'the last plan to this goal'}.get(result.source, result.source)
+            search = (f'{iterations_run} colony iterations run, best from {best} '
+                      f'(iteration {iterations}), {result.ants_arrived} of '
+                      f'{result.ants_total} ants arrived'
+                      + (', reused the cached state of the goal' if result.reused else ''))
         else:
             search = 'no search'
         summary = (f'{len(outcome.path.poses)} poses, {outcome.length_m:.2f} m, '
@@ -991,13 +1004,21 @@ class AacoPlannerNode(Node):
             'planning_time_s': f'{outcome.time_s:.6f}',
             'queue_wait_s': f'{wait_s:.6f}',
             **{name: f'{getattr(result, name):.6f}' if result is not None else '0'
-               for name in ('time_astar_s', 'time_colony_s', 'time_smoothing_s')},
+               for name in ('time_field_s', 'time_astar_s', 'time_colony_s',
+                            'time_smoothing_s')},
             'length_m': f'{outcome.length_m:.6f}',
             'poses': str(len(outcome.path.poses)),
             'iterations': str(iterations),
             'iterations_run': str(iterations_run),
             'dead_ants': str(dead_ants),
+            'ants_total': str(result.ants_total if result is not None else 0),
+            'ants_arrived': str(result.ants_arrived if result is not None else 0),
             'source': result.source if result is not None else '',
+            'reused': str(bool(result is not None and result.reused)).lower(),
+            **{name: _number_text(getattr(result, name, math.nan) if result is not None
+                                  else math.nan)
+               for name in ('objective', 'objective_length_m', 'objective_cost',
+                            'objective_turn', 'clearance_min_m', 'clearance_mean_m')},
         }
         status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=outcome.reason,
                                   hardware_id=self.get_fully_qualified_name())
@@ -1005,6 +1026,11 @@ class AacoPlannerNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics_pub.publish(array)
+
+
+def _number_text(value: float) -> str:
+    """Return a diagnostics value: six decimals, or 'nan' when not known."""
+    return f'{value:.6f}' if math.isfinite(value) else 'nan'
 
 
 def _release_memory() -> None:
