@@ -191,8 +191,13 @@ def _figure(grid: GridMap, rec: dict[str, Any], tag: str, out: Path) -> Path:
     return out
 
 
-def costaware_markdown(quick: bool) -> tuple[list[str], dict[str, Any]]:
-    """Run the sweep and the profile on every pair; return the markdown body and the data."""
+def costaware_markdown(quick: bool,
+                       out_dir: Path | None = None) -> tuple[list[str], dict[str, Any]]:
+    """
+    Run the sweep and the profile on every pair; return the markdown body and the data.
+
+    The figure goes to ``out_dir`` (default ``benchmarks/results``, ``quick/`` with quick).
+    """
     jit.warm_up()
     repeats = 1 if quick else 3
     n_random = 4 if quick else 20
@@ -244,7 +249,8 @@ def costaware_markdown(quick: bool) -> tuple[list[str], dict[str, Any]]:
               'field / colony / smoothing [ms]']
     lines += md_table(header, rows)
     lines += ['', '### Summary against the targets', ''] + _summary(data)
-    out_dir = RESULTS / 'quick' if quick else RESULTS
+    if out_dir is None:
+        out_dir = RESULTS / 'quick' if quick else RESULTS
     out_dir.mkdir(parents=True, exist_ok=True)
     figure = _figure(grid, data[0], data[0]['pair'], out_dir / 'costaware.png')
     lines += ['', f'![length-only and cost-aware, pair {data[0]["pair"]}]({figure.name})']

@@ -35,7 +35,8 @@ from benchmarks import suite_real  # noqa: E402
 from benchmarks import sweep as bsweep  # noqa: E402
 from benchmarks.maps import paper_maps  # noqa: E402
 
-SECTIONS = ('tables', 'shortcut', 'sweep', 'movingai', 'ros', 'peers', 'scale')
+SECTIONS = ('tables', 'shortcut', 'sweep', 'movingai', 'ros', 'peers', 'scale', 'engine',
+            'replan', 'costaware')
 
 
 def _write(path: Path, title: str, header: list[str], body: list[str]) -> None:
@@ -196,6 +197,20 @@ def main(argv: list[str] | None = None) -> int:
         except ImportError as exc:
             print(f'figures skipped: {exc}', flush=True)
         timings.append(('scale', time.perf_counter() - t0))
+
+    # The compiled engine's targets (issues 9, 12, 10): one module each.
+    for name, title in (('engine', 'The full-resolution engine'),
+                        ('replan', 'Replanning to the same goal'),
+                        ('costaware', 'Cost-aware planning')):
+        if name not in sections:
+            continue
+        t0 = time.perf_counter()
+        module = __import__(f'benchmarks.{name}', fromlist=['_'])
+        run = getattr(module, f'{name}_markdown')
+        body, data = run(quick, out) if name == 'costaware' else run(quick)
+        _write(out / f'{name}.md', title, header, body)
+        (out / f'{name}.json').write_text(json.dumps(data, indent=1, default=str) + '\n')
+        timings.append((name, time.perf_counter() - t0))
 
     total = time.perf_counter() - t_start
     lines = [f'- {name}: {seconds:.1f} s' for name, seconds in timings]
