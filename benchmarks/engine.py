@@ -27,6 +27,7 @@ from benchmarks.maps import paper_maps
 from aaco_planner.core import jit
 from aaco_planner.core.astar import astar
 from aaco_planner.core.config import PlannerConfig
+from aaco_planner.core.errors import PlanningError
 from aaco_planner.core.grid import GridMap
 from aaco_planner.core.planner import Planner
 
@@ -162,6 +163,7 @@ def hwm():
 from aaco_planner.core import jit
 from aaco_planner.core.planner import Planner
 from aaco_planner.core.config import PlannerConfig
+from aaco_planner.core.errors import PlanningError
 jit.warm_up()
 after_import = hwm()
 kind = sys.argv[2]
@@ -243,6 +245,7 @@ def _paper(quick: bool) -> tuple[list[str], dict[str, Any]]:
         maps = paper_maps(family, 3 if quick else None)
         seeds = 1 if quick else 3
         t_def, t_trad, ratios = [], [], []
+        trad_failed = 0
         for pm in maps:
             grid = GridMap(pm.blocked, 1.0)
             best = optimal.cell_centre_optimum(pm.blocked, pm.start, pm.goal)
@@ -253,18 +256,25 @@ def _paper(quick: bool) -> tuple[list[str], dict[str, Any]]:
                 t_def.append(time.perf_counter() - t0)
                 ratios.append(r.length_cells / best)
                 t0 = time.perf_counter()
-                planner.plan(pm.start, pm.goal, PlannerConfig.preset('traditional', seed=seed))
+                try:
+                    planner.plan(pm.start, pm.goal,
+                                 PlannerConfig.preset('traditional', seed=seed))
+                except PlanningError:
+                    trad_failed += 1  # no ant arrived: timed all the same
                 t_trad.append(time.perf_counter() - t0)
         data[family] = {'t_default': _median(t_def), 't_traditional': _median(t_trad),
-                        'mean_ratio': float(np.mean(ratios)), 'runs': len(ratios)}
+                        'mean_ratio': float(np.mean(ratios)), 'runs': len(ratios),
+                        'traditional_failed': trad_failed}
         rows.append([family, len(maps), fmt_ms(_median(t_def)), f'{np.mean(ratios):.4f}',
-                     fmt_ms(_median(t_trad)), f'{_median(t_trad) / _median(t_def):.1f}x'])
+                     fmt_ms(_median(t_trad)), f'{_median(t_trad) / _median(t_def):.1f}x',
+                     f'{trad_failed} of {len(t_trad)}'])
     lines = ['The paper-size maps of `tables.md`, the defaults against the `traditional` '
              'preset; length as a multiple of the best strict cell-centre path '
              '(`optimal.cell_centre_optimum`). Targets: <= 3 ms, <= 1.005, traditional >= 4x '
              'slower.', '']
     lines += md_table(['maps', 'count', 'defaults median [ms]', 'mean length / optimum',
-                       'traditional ACO median [ms]', 'traditional / defaults'], rows)
+                       'traditional ACO median [ms]', 'traditional / defaults',
+                       'traditional: no ant arrived'], rows)
     return lines, data
 
 

@@ -71,7 +71,9 @@ _WEIGHTED_PER_ITERATION = 4
 _LAST_PATH_REACH = 3.0
 # ... or the raw path when its nearest cell is this close [cells].
 _LAST_RAW_REACH = 20.0
-# ... and joins it at the first of this many next points it sees.
+# ... and joins it at the first of this many next points it sees, or by an A* inside
+# the two points' bounding box grown by this many cells.
+_LOCAL_MARGIN = 10
 _LAST_PATH_JOINS = 16
 # With optimal shortcuts: colony candidates smoothed optimally (besides the guide),
 # the best by their greedy-smoothed length.
@@ -917,7 +919,27 @@ def _rest_of_last_path(blocked: NDArray[np.bool_], last: NDArray[np.integer],
             return rest[k:]
         if segment_is_clear(blocked, start, rest[k]):
             return np.vstack([np.array([start], dtype=np.intp), rest[k:]])
-    return None
+    # No straight join (the start rounds off the segment it is on): a short A* to the
+    # next waypoint, in a window around the two.
+    join = _local_astar(blocked, start, tuple(rest[0]))
+    if join is None:
+        return None
+    return np.vstack([join[:-1], rest])
+
+
+def _local_astar(blocked: NDArray[np.bool_], a: tuple[int, int],
+                 b: tuple[int, int]) -> NDArray[np.intp] | None:
+    """Return an A* path from ``a`` to ``b`` inside their bounding box plus a margin, or None."""
+    height, width = blocked.shape
+    r0 = max(0, min(a[0], b[0]) - _LOCAL_MARGIN)
+    r1 = min(height, max(a[0], b[0]) + _LOCAL_MARGIN + 1)
+    c0 = max(0, min(a[1], b[1]) - _LOCAL_MARGIN)
+    c1 = min(width, max(a[1], b[1]) + _LOCAL_MARGIN + 1)
+    try:
+        cells, _ = astar(blocked[r0:r1, c0:c1], (a[0] - r0, a[1] - c0), (b[0] - r0, b[1] - c0))
+    except PlanningError:
+        return None
+    return cells + np.array([r0, c0], dtype=np.intp)
 
 
 def _rest_of_last_raw(blocked: NDArray[np.bool_], raw: NDArray[np.integer] | None,
@@ -937,9 +959,8 @@ def _rest_of_last_raw(blocked: NDArray[np.bool_], raw: NDArray[np.integer] | Non
         return None
     if dist[j] == 0:
         return cells[j:]
-    try:
-        join, _ = astar(blocked, start, tuple(cells[j]))
-    except PlanningError:
+    join = _local_astar(blocked, start, tuple(cells[j]))
+    if join is None:
         return None
     return np.vstack([join[:-1], cells[j:]])
 
