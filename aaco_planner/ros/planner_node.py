@@ -1039,12 +1039,21 @@ def _release_memory() -> None:
         _LIBC.malloc_trim(0)
 
 
+#: glibc's M_MMAP_THRESHOLD: allocations above it are mapped, and unmapped when freed.
+_M_MMAP_THRESHOLD = -3
+_MMAP_THRESHOLD_BYTES = 256 * 1024
+
+
 def _load_libc():
     try:
         import ctypes
 
         libc = ctypes.CDLL('libc.so.6')
         libc.malloc_trim.argtypes = [ctypes.c_size_t]
+        libc.mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+        # A fixed threshold: glibc otherwise raises it to the size of each large block freed
+        # (up to 32 MB), so a plan's map-sized arrays come from the heap and stay there.
+        libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_BYTES)
         return libc
     except (OSError, AttributeError):  # not glibc: nothing to trim
         return None
