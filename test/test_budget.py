@@ -44,7 +44,7 @@ def test_negative_sizes_are_refused():
         B.estimate_plan_memory_mb(-1, 10, 0)
 
 
-SLOW = PlannerConfig(max_iterations=10000, stagnation_limit=0, seed=1)
+SLOW = PlannerConfig(max_iterations=10000, stagnation_limit=0, ant_count=200, seed=1)
 
 
 def test_budget_changed_during_a_plan_applies_to_it():

@@ -43,7 +43,7 @@ N = 100  # a 10 m x 10 m map
 START = (0.55, 5.05)
 GOAL = (9.55, 5.05)
 #: A colony that never stops by itself: only max_planning_time ends it.
-SLOW = {'max_iterations': 10000, 'stagnation_limit': 0, 'seed': 1}
+SLOW = {'max_iterations': 10000, 'stagnation_limit': 0, 'ant_count': 200, 'seed': 1}
 
 
 def open_map() -> np.ndarray:

@@ -47,7 +47,7 @@ pytestmark = pytest.mark.ros
 
 RES = 0.1
 #: A colony that never stops by itself: only max_planning_time ends it.
-SLOW = {'max_iterations': 10000, 'stagnation_limit': 0, 'seed': 1}
+SLOW = {'max_iterations': 10000, 'stagnation_limit': 0, 'ant_count': 200, 'seed': 1}
 #: Seconds any answer may take on a loaded 2-core machine beyond what the test expects.
 SLACK_S = 20.0
 

@@ -229,7 +229,10 @@ def test_warehouse_params_file_is_valid_and_typed():
         assert P.value_problem(name, value) is None, name
     assert P.validation_problems(values) == []
     settings = P.settings_from_values(values)
-    assert settings.config.downsample_factor > 1
+    # Full resolution, and the cost layer on (issue 10's AGV profile).
+    assert settings.config.downsample_factor == 1
+    assert settings.inflation_radius_m > settings.robot_radius_m
+    assert settings.config.cost_weight > 0.0
 
 
 def test_markdown_table_lists_every_parameter_once():
