@@ -201,6 +201,8 @@ def costaware_markdown(quick: bool,
     jit.warm_up()
     repeats = 1 if quick else 3
     n_random = 4 if quick else 20
+    if suite_real.map_file(suite_real.ROS_MAPS[MAP]) is None:
+        return [f'{MAP} map not found: skipped.'], {}
     t0 = time.perf_counter()
     raw, grid = load_warehouse()
     setup_s = time.perf_counter() - t0

@@ -219,7 +219,8 @@ def synthetic_warehouse(size: int = 4000, resolution_m: float = 0.05):
 
 def _memory(quick: bool) -> tuple[list[str], dict[str, Any]]:
     repeats = 2 if quick else 3
-    runs = {name: _memory_run(name, 0, repeats) for name in ENGINE_MAPS}
+    runs = {name: _memory_run(name, 0, repeats) for name in ENGINE_MAPS
+            if suite_real.map_file(suite_real.ROS_MAPS[name]) is not None}
     size = 2000 if quick else 4000
     runs[f'synthetic {size}x{size}'] = _memory_run('synthetic', size, repeats)
     rows = []
