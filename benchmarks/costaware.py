@@ -63,7 +63,8 @@ RESULTS = REPO / 'benchmarks' / 'results'
 
 def load_warehouse() -> tuple[GridMap, GridMap]:
     """Return the raw Nav2 warehouse and the inflated one carrying the cost layer."""
-    raw = load_map_server_yaml(suite_real.MAPS_DIR / suite_real.ROS_MAPS[MAP]).to_grid()
+    path = suite_real.map_file(suite_real.ROS_MAPS[MAP])  # the bundled copy when missing
+    raw = load_map_server_yaml(path).to_grid()
     cost = cost_layer(raw.blocked, raw.resolution_m, ROBOT_RADIUS_M, INFLATION_RADIUS_M,
                       COST_SCALING_FACTOR, raw.cost)
     return raw, inflate(raw.with_cost(cost), ROBOT_RADIUS_M)
