@@ -57,8 +57,8 @@
     # paper's sampled test, or none (one of: exact, sampled, none)
     smoothing: 'exact'
     # how smoothing picks shortcuts: greedy (the paper: farthest visible point) or optimal
-    # (ours: the shortest chain of mutually visible path points, for the guide and the two
-    # colony paths that smooth shortest greedily) (one of: greedy, optimal)
+    # (ours: the shortest chain of mutually visible path points, for the guide and the colony
+    # path that smooths shortest greedily) (one of: greedy, optimal)
     shortcut: 'optimal'
     # the length that scores an ant (deposit, iteration best, elite, stagnation): raw (the
     # paper: its 8-connected length) or smoothed (ours: after greedy shortcutting with the
@@ -93,7 +93,7 @@
     # ours, with the detour heuristic: the ants may use the cells j with octile(S, j) + D_j <=
     # (1 + region_detour) D_S, so every path at most that fraction longer than the optimum
     # stays open and the pheromone covers no more (range [0, 100])
-    region_detour: 0.25
+    region_detour: 0.1
     # ours: weight of the cost layer (grid.cost, in [0, 1)) in the objective J = length +
     # cost_weight * integral of cost ds + turn_weight * turning; a step of length L between
     # cells a and b costs L * (1 + cost_weight * (cost_a + cost_b) / 2) to the guide and the

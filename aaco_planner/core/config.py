@@ -89,7 +89,7 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
     ConfigField('shortcut', str, 'optimal',
                 'how smoothing picks shortcuts: greedy (the paper: farthest visible point) or '
                 'optimal (ours: the shortest chain of mutually visible path points, for the '
-                'guide and the two colony paths that smooth shortest greedily)',
+                'guide and the colony path that smooths shortest greedily)',
                 choices=SHORTCUT_MODES),
     ConfigField('deposit_length', str, 'raw',
                 'the length that scores an ant (deposit, iteration best, elite, stagnation): '
@@ -122,7 +122,7 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 'goal (the guide is a walk down the cached field and the rest of the last path '
                 'to it is a candidate; with warm_start the ants start from that goal\'s '
                 'pheromone); 0 smooths those candidates without a colony', 0, 10000),
-    ConfigField('region_detour', float, 0.25,
+    ConfigField('region_detour', float, 0.1,
                 'ours, with the detour heuristic: the ants may use the cells j with '
                 'octile(S, j) + D_j <= (1 + region_detour) D_S, so every path at most that '
                 'fraction longer than the optimum stays open and the pheromone covers no more',

@@ -17,7 +17,7 @@ The stages of a plan, each in its own function below:
 5. *selection*: the guide and the colony's distinct iteration-best paths are
    smoothed and the shortest is returned, so the result is never longer than
    guide + smoothing.  With ``shortcut='optimal'`` all are smoothed greedily
-   first and only the guide and the best two colony paths by that length are
+   first and only the guide and the best colony path by that length are
    smoothed optimally (optimal shortcutting costs tens of milliseconds on a
    long path); the guide is always among them.
 
@@ -75,9 +75,10 @@ _LAST_RAW_REACH = 20.0
 # the two points' bounding box grown by this many cells.
 _LOCAL_MARGIN = 10
 _LAST_PATH_JOINS = 16
-# With optimal shortcuts: colony candidates smoothed optimally (besides the guide),
-# the best by their greedy-smoothed length.
-_OPTIMAL_FINALISTS = 2
+# With optimal shortcuts: colony candidates smoothed optimally (besides the guide), the
+# best by their greedy-smoothed length (one: on a 16 M-cell map two cost 0.3 s more for
+# no shorter path, measured).
+_OPTIMAL_FINALISTS = 1
 # How far (coarse cells) a blocked coarse endpoint looks for a visible free one.
 _COARSE_ENDPOINT_REACH = 2
 
