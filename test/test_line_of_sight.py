@@ -501,3 +501,20 @@ def test_segments_cost_is_symmetric_and_additive_along_a_line():
 def test_mismatched_shapes_refused():
     with pytest.raises(ValueError, match='shape'):
         segments_clear(np.zeros((3, 3), bool), [(0, 0), (1, 1)], [(2, 2)])
+
+
+def test_read_only_grids_copied_once_and_never_stale():
+    from aaco_planner.core.grid import GridMap
+    from aaco_planner.core.line_of_sight import kernel_array
+    grid = GridMap(np.zeros((100, 100), dtype=bool))
+    first = kernel_array(grid.blocked, np.bool_)
+    assert first is not grid.blocked and first.flags.writeable
+    assert kernel_array(grid.blocked, np.bool_) is first         # reused, not copied again
+    base = np.zeros((100, 100), dtype=bool)
+    view = base.view()
+    view.setflags(write=False)
+    assert segment_is_clear(view, (0, 0), (99, 99))
+    base[50, 50] = True                                         # the view sees it
+    assert not segment_is_clear(view, (0, 0), (99, 99))
+    writable = np.zeros((100, 100), dtype=bool)
+    assert kernel_array(writable, np.bool_) is writable

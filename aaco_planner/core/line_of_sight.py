@@ -287,7 +287,8 @@ def _touched_kernel(r0, c0, r1, c1, out):
 
 # Kernels are compiled for writable C-contiguous arrays; a read-only grid (GridMap's)
 # would make numba compile another specialisation, so it is copied once and the
-# copy reused while the original lives (read-only inputs are taken as immutable).
+# copy reused while the original lives.  Only arrays owning their read-only data
+# are taken as immutable: a read-only view may see its base change.
 _READ_ONLY_COPIES: dict[int, tuple[weakref.ref, np.ndarray]] = {}
 _READ_ONLY_COPIES_MAX = 8
 
@@ -297,7 +298,8 @@ def kernel_array(array: ArrayLike, dtype) -> np.ndarray:
     arr = np.asarray(array)
     if arr.dtype == dtype and arr.flags.c_contiguous and arr.flags.writeable:
         return arr
-    if arr.dtype == dtype and arr.flags.c_contiguous and arr.ndim == 2 and arr.size > 4096:
+    if (arr.dtype == dtype and arr.flags.c_contiguous and arr.flags.owndata and arr.ndim == 2
+            and arr.size > 4096):
         held = _READ_ONLY_COPIES.get(id(arr))
         if held is not None and held[0]() is arr:
             return held[1]
