@@ -105,9 +105,17 @@ def _fill(keep, start, stop):
 
 @kernel
 def _copy(dst, dst_start, src, src_start, count):
-    # Rows of 1-D or 2-D arrays; the ranges never overlap in place.
+    # Elements of 1-D arrays; the ranges never overlap in place.
     for k in range(count):
         dst[dst_start + k] = src[src_start + k]
+
+
+@kernel
+def _copy_rows(dst, dst_start, src, src_start, count):
+    # Rows of 2-D arrays element by element: a row assignment compiles slowly.
+    for k in range(count):
+        for col in range(dst.shape[1]):
+            dst[dst_start + k, col] = src[src_start + k, col]
 
 
 @kernel
@@ -180,7 +188,7 @@ def _weight(cell_cost, cost_weight, use_cost, work, r0, c0, r1, c1):
 
 @kernel
 def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
-            memo, work, stop_flag, keep, donors):
+            memo, work, stop_flag, keep, donors, raw, witness):
     """
     Greedy shortcuts of ``points[lo:hi]`` into ``keep``; return _DONE or _STOPPED.
 
@@ -194,13 +202,14 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
     refused (length-only; with costs the sub-paths replaced differ).
     """
     n = hi - lo
-    raw = np.zeros(n)      # raw[k]: weight of the raw path from point 0 to point k
+    # raw[k]: weight of the raw path from point 0 to point k.  The witnesses
+    # (``witness``, 2 rows) may come from other paths: blocked squares all the same.
+    raw[0] = 0.0
     if use_cost:
         for k in range(1, n):
             a = lo + k - 1
             raw[k] = raw[k - 1] + _weight(cell_cost, cost_weight, use_cost, work, points[a, 0],
                                           points[a, 1], points[a + 1, 0], points[a + 1, 1])
-    witness = np.zeros((2, 4), dtype=np.int64)
     keep[lo] = True
     i = 0
     while i < n - 1:
@@ -296,7 +305,7 @@ def _heap_sift_down(keys, ids, start, size):
 @kernel
 def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
              memo, work, work_cap, stop_flag, keep, best_all, parent_all, donor_lo, shared,
-             witness_all, twin_hi, shared_last):
+             witness_all, twin_hi, shared_last, heap_keys, heap_ids, witness, boxes):
     """
     Lightest chain of mutually visible points of ``points[lo:hi]`` into ``keep``.
 
@@ -312,17 +321,15 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
     n = hi - lo
     best = best_all[lo:hi]
     parent = parent_all[lo:hi]
-    heap_keys = np.empty(n)
-    heap_ids = np.empty(n, dtype=np.int64)
     # Row i: the last cell that blocked a segment from point i; row n: the last of all.
-    witness = np.zeros((n + 1, 4), dtype=np.int64)
+    for k in range(n + 1):
+        witness[k, 0] = 0
     if shared > 0:
-        _copy(witness, _ZERO, witness_all, donor_lo, shared)
+        _copy_rows(witness, _ZERO, witness_all, donor_lo, shared)
     if shared_last > 0:
-        _copy(witness, n - shared_last, witness_all, twin_hi - shared_last, shared_last)
+        _copy_rows(witness, n - shared_last, witness_all, twin_hi - shared_last, shared_last)
     # Bounding box (rows, cols) of each block of _BLOCK consecutive points.
-    boxes = np.empty(((n + _BLOCK - 1) // _BLOCK, 4), dtype=np.int64)
-    for block in range(boxes.shape[0]):
+    for block in range((n + _BLOCK - 1) // _BLOCK):
         first = lo + block * _BLOCK
         last = min(first + _BLOCK, hi)
         boxes[block, 0] = boxes[block, 1] = points[first, 0]
@@ -417,7 +424,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
             if spent > work_cap:
                 break
         if spent > work_cap:
-            _copy(witness_all, lo, witness, _ZERO, n)
+            _copy_rows(witness_all, lo, witness, _ZERO, n)
             return _CAPPED
         if status == _STOPPED:
             done = j - 1
@@ -431,7 +438,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
     while k != 0:
         k = parent[k]
         keep[lo + k] = True
-    _copy(witness_all, lo, witness, _ZERO, n)
+    _copy_rows(witness_all, lo, witness, _ZERO, n)
     return status
 
 
@@ -449,7 +456,7 @@ def _common_run(points, lo_a, hi_a, lo_b, hi_b, from_end):
 
 @kernel
 def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, points,
-                offsets, work_cap, stop_flag, memo, keep, fell_back):
+                offsets, work_cap, stop_flag, memo, keep, fell_back, floats, ints, rows):
     """
     Smooth every path ``points[offsets[p]:offsets[p + 1]]``; mark kept points in ``keep``.
 
@@ -458,15 +465,33 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
     once it reaches a kept point in their common last points.
     """
     use_cost = cost_weight > 0.0
-    work = np.zeros(1, dtype=np.int64)
     count = offsets.shape[0] - 1
-    best_all = np.zeros(points.shape[0])
-    parent_all = np.zeros(points.shape[0], dtype=np.int64)
-    # 1: smoothed optimal, 2: smoothed greedy, to the end (not stopped).
-    finished = np.zeros(count, dtype=np.int8)
-    donors = np.zeros((_DONORS, 4), dtype=np.int64)
-    witness_all = np.zeros((points.shape[0], 4), dtype=np.int64)
-    has_witnesses = np.zeros(count, dtype=np.bool_)
+    total = points.shape[0]
+    longest = (floats.shape[0] - total) // 2
+    # Scratch from the caller (one allocation each, fewer kernels to compile):
+    # floats = best | raw | heap keys; ints = parent | heap ids | work | finished,
+    # has_witnesses | donors (_DONORS x 4); rows = witnesses of all points |
+    # of one path (longest + 1) | greedy's 2 | boxes.
+    best_all = floats[:total]
+    raw = floats[total:total + longest]
+    heap_keys = floats[total + longest:]
+    parent_all = ints[:total]
+    heap_ids = ints[total:total + longest]
+    work = ints[total + longest:total + longest + 1]
+    work[0] = 0
+    finished = ints[total + longest + 1:total + longest + 1 + count]
+    has_witnesses = ints[total + longest + 1 + count:total + longest + 1 + 2 * count]
+    donors = ints[total + longest + 1 + 2 * count:].reshape((_DONORS, 4))
+    for k in range(finished.shape[0]):
+        finished[k] = 0
+        has_witnesses[k] = 0
+    witness_all = rows[:total]
+    for k in range(total):
+        witness_all[k, 0] = 0
+    witness_path = rows[total:total + longest + 1]
+    witness_greedy = rows[total + longest + 1:total + longest + 3]
+    witness_greedy[0, 0] = witness_greedy[1, 0] = 0
+    boxes = rows[total + longest + 3:]
     for p in range(count):
         lo = offsets[p]
         hi = offsets[p + 1]
@@ -489,8 +514,9 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
                         twin_hi = offsets[q + 1]
             status = _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost,
                               points, lo, hi, memo, work, work_cap, stop_flag, keep, best_all,
-                              parent_all, donor_lo, shared, witness_all, twin_hi, shared_last)
-            has_witnesses[p] = True
+                              parent_all, donor_lo, shared, witness_all, twin_hi, shared_last,
+                              heap_keys, heap_ids, witness_path, boxes)
+            has_witnesses[p] = 1
             if status == _DONE:
                 finished[p] = 1
             if status != _CAPPED:
@@ -508,7 +534,8 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
                                                   _ZERO)
                     used += 1
         status = _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points,
-                         lo, hi, memo, work, stop_flag, keep, donors[:used])
+                         lo, hi, memo, work, stop_flag, keep, donors[:used], raw,
+                         witness_greedy)
         if status == _DONE:
             finished[p] = 2
     return work[0]
@@ -630,8 +657,13 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
     keep = np.zeros(len(points), dtype=bool)
     fell_back = np.zeros(len(deduped), dtype=bool)
     memo = np.full(_memo_size(len(points)), -1, dtype=np.int64)
+    total, count = len(points), len(deduped)
+    longest = int(lengths.max()) if count else 0
+    floats = np.empty(total + 2 * longest)
+    ints = np.empty(total + longest + 1 + 2 * count + 4 * _DONORS, dtype=np.int64)
+    rows = np.empty((total + longest + 3 + longest // _BLOCK + 1, 4), dtype=np.int64)
     _smooth_all(blocked, mode == 'sampled', step, cost, cost_weight, shortcut == 'optimal',
-                points, offsets, np.int64(cap), flag, memo, keep, fell_back)
+                points, offsets, np.int64(cap), flag, memo, keep, fell_back, floats, ints, rows)
     out = [deduped[k][keep[offsets[k]:offsets[k + 1]]] for k in range(len(deduped))]
     return (out, fell_back.tolist()) if return_fallback else out
 
