@@ -135,9 +135,8 @@ def _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj, r0, c0, r1
     Exact mode first asks two witnesses, blocked squares around cells that
     refused earlier segments (rows ``wi`` and ``wj`` of ``witness``: ``valid,
     row, col, half``): a segment touching one is blocked, at the cost of one
-    integer test.  Then
-    the memo, then coarse samples, then the exact walk; a blocker found
-    becomes both witnesses.  Sampled mode uses the memo only.
+    integer test.  Then the memo, then coarse samples, then the exact walk; a
+    blocker found becomes both witnesses.  Sampled mode uses the memo only.
     """
     if not sampled:
         for w in (wi, wj):
