@@ -9,8 +9,9 @@ import pytest
 
 from aaco_planner.core.errors import InvalidConfigError
 from aaco_planner.core.grid import GridMap
-from aaco_planner.core.objective import (_obstacle_distances, _samples, mean_inflation_cost,
-                                         Objective, path_clearance, path_objective)
+from aaco_planner.core.objective import (_obstacle_distances, _row_obstacles, _samples,
+                                         mean_inflation_cost, Objective, path_clearance,
+                                         path_objective)
 
 
 def sampled_cost_integral(points: np.ndarray, grid: GridMap, step_m: float) -> float:
@@ -176,7 +177,7 @@ def test_obstacle_distances_match_brute_force(seed, to_square):
     u = rng.uniform(-3, width + 3, 200)
     v = rng.uniform(-3, height + 3, 200)
     u[:20] = np.round(u[:20] * 2) / 2
-    got = _obstacle_distances(blocked, u, v, to_square)
+    got = _obstacle_distances(*_row_obstacles(blocked), u, v, to_square)
     np.testing.assert_allclose(got, brute_force_obstacle_distance(blocked, u, v, to_square),
                                rtol=1e-12, atol=1e-12)
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from typing import NamedTuple
+import weakref
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -129,15 +130,12 @@ def _cost_integral(u, v, cost):
 
 
 @kernel
-def _obstacle_distances(blocked, u, v, to_square):
+def _row_obstacles(blocked):
     """
-    Distance [cells] from each point ``(u, v)`` [cells] to the nearest blocked cell.
+    Return the nearest blocked columns of each cell's row.
 
-    To the cell's centre, or to its closed square when ``to_square``.  Per
-    row the nearest blocked cell is the last one at or left of the point's
-    column or the first one at or right of it; rows are visited outwards from
-    the point's row until the vertical distance alone exceeds the best found,
-    so the answer is exact.  ``inf`` when nothing is blocked.
+    ``before[r, c]`` is the last blocked column at or left of ``c``,
+    ``after[r, c]`` the first at or right of it; -1 where there is none.
     """
     height, width = blocked.shape
     before = np.empty((height, width), np.int32)
@@ -153,6 +151,22 @@ def _obstacle_distances(blocked, u, v, to_square):
             if blocked[r, c]:
                 last = c
             after[r, c] = last
+    return before, after
+
+
+@kernel
+def _obstacle_distances(before, after, u, v, to_square):
+    """
+    Distance [cells] from each point ``(u, v)`` [cells] to the nearest blocked cell.
+
+    To the cell's centre, or to its closed square when ``to_square``.  Per
+    row the nearest blocked cell is the last one at or left of the point's
+    column or the first one at or right of it (``before``, ``after`` from
+    :func:`_row_obstacles`); rows are visited outwards from the point's row
+    until the vertical distance alone exceeds the best found, so the answer
+    is exact.  ``inf`` when nothing is blocked.
+    """
+    height, width = before.shape
     half = 0.5 if to_square else 0.0
     out = np.empty(len(u), np.float64)
     for i in range(len(u)):
@@ -182,7 +196,7 @@ def _obstacle_distances(blocked, u, v, to_square):
 def _warm_up() -> None:
     u = np.array([0.5, 1.5])
     _cost_integral(u, u, np.zeros((2, 2), np.float32))
-    _obstacle_distances(np.eye(2, dtype=np.bool_), u, u, False)
+    _obstacle_distances(*_row_obstacles(np.eye(2, dtype=np.bool_)), u, u, False)
 
 
 def _points(points_xy_m: ArrayLike) -> NDArray[np.float64]:
@@ -352,8 +366,20 @@ def _sampled_distances(points_xy_m: ArrayLike, raw_grid: GridMap, step_m: float,
         raise ValueError(f'step_m must be finite and > 0, got {step_m}')
     samples, weights = _samples(points, step)
     u, v = _to_cells(samples, raw_grid)
-    cells = _obstacle_distances(np.ascontiguousarray(raw_grid.blocked), u, v, bool(to_square))
+    cells = _obstacle_distances(*_row_tables(raw_grid), u, v, bool(to_square))
     return cells * raw_grid.resolution_m, weights
+
+
+# Per raw grid, the row tables of its obstacles: made once per map, not once per path.
+_ROW_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _row_tables(raw_grid: GridMap) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
+    tables = _ROW_TABLES.get(raw_grid)
+    if tables is None:
+        tables = _row_obstacles(np.ascontiguousarray(raw_grid.blocked))
+        _ROW_TABLES[raw_grid] = tables
+    return tables
 
 
 def _mean(values: NDArray[np.float64], weights: NDArray[np.float64]) -> float:
