@@ -96,6 +96,16 @@ class ColonyRegion:
 
 
 @kernel
+def _region_cells(region_of, count):
+    # The padded flat index of each region cell, by its compact index.
+    cells = np.empty(count, dtype=np.int32)
+    for i in range(region_of.size):
+        if region_of[i] >= 0:
+            cells[region_of[i]] = i
+    return cells
+
+
+@kernel
 def _index_region(free, mask, region_of):
     count = 0
     for i in range(free.size):
@@ -104,11 +114,7 @@ def _index_region(free, mask, region_of):
             count += 1
         else:
             region_of[i] = -1
-    cells = np.empty(count, dtype=np.int32)
-    for i in range(free.size):
-        if region_of[i] >= 0:
-            cells[region_of[i]] = i
-    return cells
+    return _region_cells(region_of, count)
 
 
 @kernel
@@ -133,11 +139,7 @@ def _index_region_field(free, field, width, sr, sc, bound, region_of):
             if d + dr + dc + diag * min(dr, dc) <= bound:
                 region_of[i] = count
                 count += 1
-    cells = np.empty(count, dtype=np.int32)
-    for i in range(free.size):
-        if region_of[i] >= 0:
-            cells[region_of[i]] = i
-    return cells
+    return _region_cells(region_of, count)
 
 
 def make_region(blocked: NDArray[np.bool_], mask: NDArray[np.bool_] | None = None,
