@@ -213,6 +213,34 @@ EXPENSIVE = {'ant_count': 1000, 'max_iterations': 10000, 'stagnation_limit': 0,
              'max_planning_time': 2.0, 'planner_threads': 2}
 
 
+class _PeakRss:
+    """The peak resident memory of a process, sampled every 50 ms by a thread until stop()."""
+
+    def __init__(self, pid: int) -> None:
+        self._pid = pid
+        self._peak_kib = 0
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._sample, daemon=True)
+        self._thread.start()
+
+    def _sample(self) -> None:
+        while not self._done.wait(0.05):
+            try:
+                self._peak_kib = max(self._peak_kib, vm_kib(self._pid))
+            except (OSError, KeyError):
+                return
+
+    def stop(self) -> None:
+        """Stop sampling."""
+        self._done.set()
+        self._thread.join(timeout=2.0)
+
+    @property
+    def mib(self) -> float:
+        """Return the peak so far [MiB]."""
+        return self._peak_kib / 1024
+
+
 def _expensive_run(tmp_path):
     """Two clients ask at once with the issue's expensive settings on the warehouse map."""
     from aaco_planner.core.maps import bundled_map_path
@@ -229,18 +257,7 @@ def _expensive_run(tmp_path):
         (s1, g1), (s2, g2) = _free_pairs(grid_from_occupancy_grid(inflated), 2, 5)
         second_client = ros.node.create_client(GetPlan, 'make_plan')
         assert second_client.wait_for_service(timeout_sec=10.0)
-        peak = [0]
-        stop = threading.Event()
-
-        def sample() -> None:
-            while not stop.wait(0.05):
-                try:
-                    peak[0] = max(peak[0], vm_kib(sess.node.pid))
-                except (OSError, KeyError):
-                    return
-
-        sampler = threading.Thread(target=sample, daemon=True)
-        sampler.start()
+        peak = _PeakRss(sess.node.pid)
         sent = time.monotonic()
         futures = [ros.make_plan_async(pose(*s1), pose(*g1)),
                    ros.make_plan_async(pose(*s2), pose(*g2), client=second_client)]
@@ -248,9 +265,8 @@ def _expensive_run(tmp_path):
         for future in futures:
             _wait(future, 2.5 + SLACK_S)
             answered_s.append(time.monotonic() - sent)
-        stop.set()
-        sampler.join(timeout=2.0)
-        return futures, answered_s, peak[0] / 1024, sess.node.log()
+        peak.stop()
+        return futures, answered_s, peak.mib, sess.node.log()
 
 
 def test_expensive_settings_are_answered_within_the_budget(tmp_path):
@@ -339,18 +355,7 @@ def _long_corridor_run(tmp_path):
                                       timeout_s=60.0)
         time.sleep(1.0)
         before = vm_kib(sess.node.pid) / 1024
-        peak = [0]
-        stop = threading.Event()
-
-        def sample() -> None:
-            while not stop.wait(0.05):
-                try:
-                    peak[0] = max(peak[0], vm_kib(sess.node.pid))
-                except (OSError, KeyError):
-                    return
-
-        sampler = threading.Thread(target=sample, daemon=True)
-        sampler.start()
+        peak = _PeakRss(sess.node.pid)
         started = time.monotonic()
         path, diag = ros.make_plan(pose(0.025, 0.025), pose(4999.9, 0.025),
                                    timeout_s=5.0 + SLACK_S + 30.0)
@@ -359,17 +364,16 @@ def _long_corridor_run(tmp_path):
         mark = len(status)
         assert ros.wait_until(lambda: any(v['busy_workers'] == '0' for v in status[mark:]),
                               120.0), status[-1:]
-        stop.set()
-        sampler.join(timeout=2.0)
+        peak.stop()
         # A short plan replaces the big Path that plan (transient local) keeps for late
         # subscribers; what stays after that is what the plan itself kept.
         ros.make_plan(pose(0.025, 0.025), pose(10.0, 0.025), timeout_s=30.0)
         ros.wait_until(lambda: vm_kib(sess.node.pid) / 1024 < before + 75.0, 5.0)
         after = vm_kib(sess.node.pid) / 1024
         print(f'1 x 100000: answered in {elapsed:.2f} s, {before:.0f} MiB before, peak '
-              f'{peak[0] / 1024:.0f} MiB, after {after:.0f} MiB')
+              f'{peak.mib:.0f} MiB, after {after:.0f} MiB')
         assert 'MemoryError' not in sess.node.log()
-        return path, diag, elapsed, peak[0] / 1024, after - before
+        return path, diag, elapsed, peak.mib, after - before
 
 
 def test_1_x_100000_map_is_answered_in_time_and_memory_returns(tmp_path):
