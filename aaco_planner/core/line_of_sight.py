@@ -179,8 +179,22 @@ def sampled_clear(blocked, r0, c0, r1, c1, step_cells):
 
 @kernel
 def segment_cost(cell_cost, r0, c0, r1, c1):
+    """Return the integral of ``cell_cost`` along the segment [cost x cells]; see below."""
+    return segment_cost_within(cell_cost, cell_cost, False, r0, c0, r1, c1, np.inf)[0]
+
+
+@kernel
+def segment_cost_within(cell_cost, blocked, check_blocked, r0, c0, r1, c1, limit):
     """
-    Return the integral of ``cell_cost`` along the segment [cost x cells].
+    Return ``(integral, row, col)``: the integral of ``cell_cost`` along the segment.
+
+    The walk stops as soon as the running sum exceeds ``limit`` and returns
+    that partial sum (still above ``limit``): the smoothing only needs to
+    know that a segment is too dear.  Below ``limit`` the full integral is
+    returned, summed in the same order as without a limit.  With
+    ``check_blocked`` a cell the segment passes through that is blocked in
+    ``blocked`` (same shape) gives ``inf`` at once, and its ``row, col``:
+    the segment is not clear.  Otherwise ``row, col`` are ``-1, -1``.
 
     The segment crosses the column boundaries ``col = c0 + s (j + 1/2)`` at
     ``t = (j + 1/2) / |dc|`` and the row boundaries likewise; between two
@@ -222,10 +236,12 @@ def segment_cost(cell_cost, r0, c0, r1, c1):
         row = r0 + sr * i
         col = c0 + sc * j
         if row < 0 or row >= height or col < 0 or col >= width:
-            return np.inf
+            return np.inf, -1, -1
+        if check_blocked and blocked[row, col]:
+            return np.inf, row, col
         total += cell_cost[row, col] * ((t_next - t_prev) * length)
-        if not (take_row or take_col):
-            return total
+        if not (take_row or take_col) or total > limit:
+            return total, -1, -1
         t_prev = t_next
         if take_row:
             i += 1

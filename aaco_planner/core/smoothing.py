@@ -52,7 +52,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .jit import kernel, register_warm_up
 from .line_of_sight import (check_sample_step, coarse_blocker, exact_blocker, kernel_array,
-                            blocked_square, sampled_clear, segment_cost, segments_clear,
+                            blocked_square, sampled_clear, segment_cost, segment_cost_within,
+                            segments_clear,
                             touches)
 
 __all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OPTIMAL_WORK_CAP',
@@ -128,6 +129,17 @@ def _memo_slot(memo, key):
 
 
 @kernel
+def _witness(blocked, witness, wi, wj, row, col):
+    # The largest blocked square around a blocking cell, into witness rows wi and wj.
+    half = blocked_square(blocked, row, col, _WITNESS_MAX_HALF)
+    for w in (wi, wj):
+        witness[w, 0] = 1
+        witness[w, 1] = row
+        witness[w, 2] = col
+        witness[w, 3] = half
+
+
+@kernel
 def _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj, r0, c0, r1, c1):
     """
     Return the line-of-sight verdict of one segment.
@@ -164,12 +176,7 @@ def _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj, r0, c0, r1
             found, row, col = exact_blocker(blocked, r0, c0, r1, c1)
         ok = not found
         if found and 0 <= row < height and 0 <= col < width:
-            half = blocked_square(blocked, row, col, _WITNESS_MAX_HALF)
-            for w in (wi, wj):
-                witness[w, 0] = 1
-                witness[w, 1] = row
-                witness[w, 2] = col
-                witness[w, 3] = half
+            _witness(blocked, witness, wi, wj, row, col)
     if inside:
         memo[slot] = (key << 1) | (1 if ok else 0)
     return ok
@@ -248,10 +255,17 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
                           points[a, 0], points[a, 1], points[b, 0], points[b, 1]):
                 continue
             if use_cost:
-                w = _weight(cell_cost, cost_weight, use_cost, work, points[a, 0], points[a, 1],
-                            points[b, 0], points[b, 1])
+                # The cost walk stops once the shortcut is dearer than the sub-path.
                 replaced = raw[j] - raw[i]
-                if w > replaced + _WEIGHT_RTOL * (1.0 + replaced):
+                allowed = replaced + _WEIGHT_RTOL * (1.0 + replaced)
+                length = np.hypot(float(points[a, 0] - points[b, 0]),
+                                  float(points[a, 1] - points[b, 1]))
+                work[0] += 1
+                cost = segment_cost_within(cell_cost, blocked, False, points[a, 0],
+                                           points[a, 1], points[b, 0], points[b, 1],
+                                           (allowed - length) / cost_weight * (1.0 + 1e-9)
+                                           + 1e-12)[0]
+                if length + cost_weight * cost > allowed:
                     continue
             nxt = j
             break
@@ -279,6 +293,43 @@ def _shadowed(boxes, block, r, c, witness, w):
             if not touches(r, c, row, col, witness[w, 1], witness[w, 2], witness[w, 3]):
                 return False
     return True
+
+
+@kernel
+def _costed_total(blocked, sampled, step_cells, cell_cost, cost_weight, memo, work, witness,
+                  wi, wj, best_i, r0, c0, r1, c1, incumbent):
+    """
+    Return ``best_i`` plus the weight of a segment when it is clear, else ``inf``.
+
+    Only a total below ``incumbent`` matters: the cost walk stops once the
+    segment cannot beat it (most candidates are refused part way), and the
+    exact line of sight is walked only for one that would win.  Coarse samples
+    go first: they find blockers deep inside obstacles, which make big witnesses.
+    """
+    if not sampled and (_witnessed(witness, wi, r0, c0, r1, c1)
+                        or _witnessed(witness, wj, r0, c0, r1, c1)):
+        return np.inf
+    length = np.hypot(float(r0 - r1), float(c0 - c1))
+    limit = (incumbent - best_i - length) / cost_weight
+    work[0] += 1
+    found = False
+    row = col = np.int64(-1)
+    if not sampled:
+        found, row, col = coarse_blocker(blocked, r0, c0, r1, c1, _PREFILTER_STEP)
+    if not found:
+        # Verdicts as of the full walk: the limit is a little generous.
+        cost, row, col = segment_cost_within(cell_cost, blocked, not sampled, r0, c0, r1, c1,
+                                             limit * (1.0 + 1e-9) + 1e-12)
+        found = row >= 0
+    if found:
+        if 0 <= row < blocked.shape[0] and 0 <= col < blocked.shape[1]:
+            _witness(blocked, witness, wi, wj, row, col)
+        return np.inf
+    total = best_i + (length + cost_weight * cost)
+    if total < incumbent and _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj,
+                                    r0, c0, r1, c1):
+        return total
+    return np.inf
 
 
 @kernel
@@ -405,18 +456,22 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
             _heap_sift_down(heap_keys, heap_ids, _ZERO, size)
             before = work[0]
             a = lo + i
-            visible = _clear(blocked, sampled, step_cells, memo, work, witness, i, n,
-                             points[a, 0], points[a, 1], rb, cb)
-            if visible and use_cost:
-                total = best[i] + _weight(cell_cost, cost_weight, use_cost, work, points[a, 0],
-                                          points[a, 1], rb, cb)
-                if total < incumbent:
+            if use_cost:
+                total = _costed_total(blocked, sampled, step_cells, cell_cost, cost_weight,
+                                      memo, work, witness, i, n, best[i], points[a, 0],
+                                      points[a, 1], rb, cb, incumbent)
+                visible = total < incumbent
+                if visible:
                     incumbent = total
                     chosen = i
-            elif visible:
+            elif _clear(blocked, sampled, step_cells, memo, work, witness, i, n, points[a, 0],
+                        points[a, 1], rb, cb):
+                visible = True
                 # Cheapest first and exact weights: the first visible one is optimal.
                 incumbent = bound
                 chosen = i
+            else:
+                visible = False
             spent += WORK_PER_POP + (work[0] - before) * WORK_PER_TEST
             if visible and not use_cost:
                 break
