@@ -199,6 +199,25 @@ def test_any_evaporation_rate_runs(rho):
     assert np.all(np.isfinite(out.pheromone))
 
 
+@pytest.mark.parametrize('rho, iterations', [(0.0, 5), (0.5, 20), (0.9, 200), (1.0, 5)])
+def test_pheromone_map_is_the_largest_move_of_each_cell(rho, iterations):
+    # The map skips the cells no deposit reached: it must equal the full reduction
+    # over every move (rho 0.9 for 200 iterations goes through the rescaling).
+    blocked, cells, _ = _connected_map(0)
+    config = PlannerConfig(rho=rho, max_iterations=iterations, stagnation_limit=0, ant_count=4)
+    field = cost_to_go(blocked, (13, 13))
+    region = make_region(blocked, np.isfinite(field))
+    out = run_colony(blocked, (0, 0), (13, 13), config, np.random.default_rng(1),
+                     region=region, field=field, guide_cells=cells, keep_tau=True)
+    height, width = blocked.shape
+    want = np.zeros((height + 2) * (width + 2), dtype=np.float32)
+    want[region.cells] = out.tau.reshape(-1, 8).max(axis=1)
+    want = want.reshape(height + 2, width + 2)[1:-1, 1:-1]
+    np.testing.assert_allclose(out.pheromone, want, rtol=1e-6, atol=0.0)
+    if rho < 0.9:   # deposits differ from the rest (0.9 for 200 iterations leaves ~0)
+        assert len(np.unique(out.pheromone[~blocked])) > 2
+
+
 def test_many_iterations_of_strong_evaporation_stay_finite():
     # rho 0.9 over 200 iterations: the lazy evaporation factor is rescaled, never 0.
     blocked, cells, _ = _connected_map(0)

@@ -86,7 +86,8 @@ def assert_consistent(grid: GridMap, result, start=None, goal=None):
 @pytest.mark.parametrize('algorithm', ['aaco', 'aco', 'astar'])
 def test_algorithms_give_consistent_results(algorithm):
     grid = _connected(1)
-    result = plan(grid, (0, 0), (19, 19), PlannerConfig(algorithm=algorithm, **FAST))
+    result = plan(grid, (0, 0), (19, 19), PlannerConfig(algorithm=algorithm, **FAST),
+                  pheromone=True)
     assert_consistent(grid, result, (0, 0), (19, 19))
     _, optimum = astar(grid.blocked, (0, 0), (19, 19))
     assert result.raw_length_cells >= optimum - 1e-9
@@ -97,6 +98,9 @@ def test_algorithms_give_consistent_results(algorithm):
     else:
         assert result.iterations_run >= 1
         assert result.pheromone is not None and result.pheromone.shape == grid.shape
+        # Not asked for, the full-map array is not made.
+        assert plan(grid, (0, 0), (19, 19), PlannerConfig(algorithm=algorithm, **FAST)
+                    ).pheromone is None
     if algorithm == 'aco':
         # The traditional colony: no A*, no smoothing.
         assert result.astar_length_cells is None and result.time_astar_s == 0.0

@@ -98,9 +98,9 @@ def test_warm_start_starts_from_the_cached_pheromone():
     config = PlannerConfig(seed=1, warm_start=True, replan_iterations=3)
     planner.plan((0, 0), (79, 79), config)
     start = _free_start(grid, (40, 0))
-    warm = planner.plan(start, (79, 79), config)
+    warm = planner.plan(start, (79, 79), config, pheromone=True)
     assert 'warm-started' in warm.reason
-    cold = planner.plan(start, (79, 79), config.replace(warm_start=False))
+    cold = planner.plan(start, (79, 79), config.replace(warm_start=False), pheromone=True)
     assert 'warm-started' not in cold.reason
     assert not np.array_equal(warm.pheromone, cold.pheromone)
     _assert_ok(grid, warm, start, (79, 79))

@@ -416,18 +416,23 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
 
 
 @kernel
-def _deposit(tau, region_of, cells, slots, offsets, which, amounts):
+def _deposit(tau, touched, region_of, cells, slots, offsets, which, amounts):
+    # ``touched`` marks the region cells whose moves got pheromone of their own.
     for p in range(which.size):
         k = which[p]
         amount = amounts[p]
         for s in range(offsets[k], offsets[k + 1] - 1):
-            tau[region_of[cells[s]] * 8 + slots[s]] += amount
+            cell = region_of[cells[s]]
+            tau[cell * 8 + slots[s]] += amount
+            touched[cell] = 1
 
 
 @kernel
-def _seed_path(tau, region_of, cells, slots, value, at_least):
+def _seed_path(tau, touched, region_of, cells, slots, value, at_least):
     for s in range(cells.size - 1):
-        i = region_of[cells[s]] * 8 + slots[s]
+        cell = region_of[cells[s]]
+        i = cell * 8 + slots[s]
+        touched[cell] = 1
         if not at_least or tau[i] < value:
             tau[i] = value
 
@@ -447,8 +452,14 @@ def _cells_to_moves(flat, width, dr, dc):
 
 
 @kernel
-def _pheromone_map(tau, cells, scale, out):
+def _pheromone_map(tau, touched, untouched, cells, scale, out):
+    # A cell no deposit reached holds ``untouched`` on all its moves: its 8 values
+    # need not be read (most of a large region: the colony's paths are thin).
+    plain = max(untouched * scale, 0.0)
     for i in range(cells.size):
+        if touched[i] == 0:
+            out[cells[i]] = plain
+            continue
         best = 0.0
         for m in range(8):
             v = tau[i * 8 + m] * scale
@@ -483,8 +494,9 @@ class ColonyOutcome:
         The time budget stopped the run.
     stop_reason : str
         Why the run stopped.
-    pheromone : ndarray of float32, shape (H, W)
-        Largest outgoing pheromone of each region cell at the end (0 elsewhere).
+    pheromone : ndarray of float32, shape (H, W), or None
+        Largest outgoing pheromone of each region cell at the end (0 elsewhere);
+        None unless asked for (``pheromone_map``).
     tau : ndarray of float32, shape (N * 8,), or None
         The final pheromone of every region move (with ``keep_tau``).
     warm_started : bool
@@ -502,7 +514,7 @@ class ColonyOutcome:
     iterations_run: int
     timed_out: bool
     stop_reason: str
-    pheromone: NDArray[np.float32]
+    pheromone: NDArray[np.float32] | None
     tau: NDArray[np.float32] | None = None
     warm_started: bool = False
 
@@ -522,7 +534,8 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                initial_tau: NDArray[np.float32] | None = None,
                keep_tau: bool = False,
                cell_cost: NDArray[np.floating] | None = None,
-               resolution_m: float = 1.0, per_iteration: int = 1) -> ColonyOutcome:
+               resolution_m: float = 1.0, per_iteration: int = 1,
+               pheromone_map: bool = True) -> ColonyOutcome:
     """
     Run the colony from ``start`` to ``goal`` (``(row, col)`` cells of the region).
 
@@ -558,6 +571,9 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         to at least ``tau_astar``.
     keep_tau : bool
         Return the final pheromone in :attr:`ColonyOutcome.tau`.
+    pheromone_map : bool
+        Make :attr:`ColonyOutcome.pheromone` (a full-map array: 0.1-0.3 s on
+        16 M cells); None without it.
     cell_cost : ndarray of float, shape (H, W), optional
         The cost layer of the planning grid, in [0, 1).  With
         ``config.cost_weight`` > 0 a move costs its length times ``1 +
@@ -612,11 +628,16 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
             np.float32)
     else:
         tau = np.full(n_region * 8, config.tau_base, dtype=np.float32)
+    # The value every move keeps until a deposit or the seeding reaches its cell.
+    untouched = np.float32(config.tau_base)
+    touched = np.zeros(n_region, dtype=np.uint8)
+    if warm:
+        touched[np.flatnonzero(initial_tau) // 8] = 1
     scale = 1.0
     if config.astar_init and guide_cells is not None and len(guide_cells) > 1:
         flat = _flat_path(region, guide_cells)
         if flat is not None and np.all(region.region_of[flat] >= 0):
-            _seed_path(tau, region.region_of, flat,
+            _seed_path(tau, touched, region.region_of, flat,
                        _cells_to_moves(flat, width, _DR, _DC), np.float32(config.tau_astar),
                        warm)
     prune_k = config.pruning_k if config.pruning_k < 8 else 8
@@ -664,14 +685,16 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         # Evaporation: one factor; the stored values are rescaled only when it gets tiny.
         if config.rho >= 1.0:
             tau.fill(0.0)
+            untouched = np.float32(0.0)
             scale = 1.0
         else:
             scale *= 1.0 - config.rho
             if scale < _RESCALE_BELOW:
                 tau *= np.float32(scale)
+                untouched = np.float32(untouched * np.float32(scale))
                 scale = 1.0
         if arrived:
-            _deposit(tau, region.region_of, cells, slots, offsets, np.arange(arrived),
+            _deposit(tau, touched, region.region_of, cells, slots, offsets, np.arange(arrived),
                      (config.q / np.maximum(scores, 1e-12)) / scale)
             it_best = int(np.argmin(scores))
             it_score = float(scores[it_best])
@@ -697,7 +720,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         else:
             stagnant += 1
         if config.elite_weight > 0.0 and best_flat is not None:
-            _deposit(tau, region.region_of, best_flat, best_slots,
+            _deposit(tau, touched, region.region_of, best_flat, best_slots,
                      np.array([0, len(best_flat)]), np.zeros(1, dtype=np.int64),
                      np.array([config.elite_weight * config.q / best_length / scale]))
         history.append(best_length)
@@ -720,9 +743,11 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         stop_reason = (f'no ant reached the goal ({ants_total} ants in {iteration} '
                        f'iterations); {stop_reason}')
     kept = sorted(candidates.values(), key=lambda item: (item[0], item[1]))[:max_candidates]
-    pheromone = np.zeros((height + 2) * (width + 2), dtype=np.float32)
-    _pheromone_map(tau, region.cells, scale, pheromone)
-    pheromone = pheromone.reshape(height + 2, width + 2)[1:-1, 1:-1]
+    pheromone = None
+    if pheromone_map:
+        pheromone = np.zeros((height + 2) * (width + 2), dtype=np.float32)
+        _pheromone_map(tau, touched, float(untouched), region.cells, scale, pheromone)
+        pheromone = pheromone.reshape(height + 2, width + 2)[1:-1, 1:-1]
     final_tau = None
     if keep_tau:
         final_tau = tau if scale == 1.0 else tau * np.float32(scale)

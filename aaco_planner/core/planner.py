@@ -396,7 +396,7 @@ class Planner:
              config: PlannerConfig | None = None, *,
              should_stop: Callable[[], bool] | None = None,
              budget_s: Callable[[], float] | None = None,
-             raw_grid: GridMap | None = None) -> PlanResult:
+             raw_grid: GridMap | None = None, pheromone: bool = False) -> PlanResult:
         """Plan from ``start_cell`` to ``goal_cell``; see :func:`plan`."""
         t_begin = time.perf_counter()
         raw = self._checked_raw(raw_grid) if raw_grid is not None else self.raw_grid
@@ -408,7 +408,7 @@ class Planner:
 
         with StopSignal(should_stop, deadline) as stop:
             result = self._plan(start_cell, goal_cell, config, stop, t_begin, should_stop,
-                                budget_s)
+                                budget_s, pheromone)
         if raw is not None and math.isnan(result.clearance_min_m):
             low, mean = path_clearance(result.waypoints_world, raw)
             result = replace(result, clearance_min_m=low, clearance_mean_m=mean,
@@ -432,7 +432,7 @@ class Planner:
         return self._cost_weight(config) > 0.0 or config.turn_weight > 0.0
 
     def _plan(self, start_cell, goal_cell, config: PlannerConfig, stop: StopSignal,
-              t_begin: float, should_stop, budget_s) -> PlanResult:
+              t_begin: float, should_stop, budget_s, pheromone: bool) -> PlanResult:
         notes: list[str] = []
         ends = self._endpoints(start_cell, goal_cell, config, notes)
         if ends.start == ends.goal:
@@ -450,15 +450,16 @@ class Planner:
                 # The coarse grid may close a gap the full grid leaves open.
                 result = self.plan(ends.requested_start, ends.requested_goal,
                                    _full_resolution(config, t_begin),
-                                   should_stop=should_stop, budget_s=_rest(budget_s, t_begin))
+                                   should_stop=should_stop, budget_s=_rest(budget_s, t_begin),
+                                   pheromone=pheromone)
                 return replace(result, reason=f'{result.reason} (the coarse grid closed the '
                                               f'way; planned at full resolution)')
             raise NoPathError(
                 f'no path from cell {_cell_text(ends.start)} to cell {_cell_text(ends.goal)}: '
                 f'they are not connected on the inflated map') from None
-        outcome = self._colony(pgrid, guide, config, stop, times)
+        outcome = self._colony(pgrid, guide, config, stop, times, pheromone)
         return self._select(ends, pgrid, guide, outcome, config, notes, times, t_begin,
-                            should_stop, budget_s)
+                            should_stop, budget_s, pheromone)
 
     # -- stages ----------------------------------------------------------
 
@@ -577,7 +578,8 @@ class Planner:
         return _Guide(cells, cost, field, mask, state, reused, tail), pgrid
 
     def _colony(self, pgrid: _PlanningGrid, guide: _Guide, config: PlannerConfig,
-                stop: StopSignal, times: dict[str, float]) -> ColonyOutcome | None:
+                stop: StopSignal, times: dict[str, float],
+                pheromone: bool) -> ColonyOutcome | None:
         if config.algorithm == 'astar':
             return None
         t0 = time.perf_counter()
@@ -605,7 +607,7 @@ class Planner:
                              stop=stop, initial_tau=initial_tau, keep_tau=warm,
                              cell_cost=pgrid.cost,
                              resolution_m=self.grid.resolution_m * pgrid.factor,
-                             **self._candidate_options(config))
+                             pheromone_map=pheromone, **self._candidate_options(config))
         if warm:
             state.keep_tau(outcome.tau, region)
         times['colony'] = time.perf_counter() - t0
@@ -614,7 +616,7 @@ class Planner:
     def _select(self, ends: _Endpoints, pgrid: _PlanningGrid, guide: _Guide,
                 outcome: ColonyOutcome | None, config: PlannerConfig, notes: list[str],
                 times: dict[str, float], t_begin: float, should_stop,
-                budget_s) -> PlanResult:
+                budget_s, pheromone: bool) -> PlanResult:
         candidates = []
         if guide.cells is not None:
             candidates.append((guide.cells, 'astar', 0))
@@ -717,7 +719,7 @@ class Planner:
             if factor > 1:
                 return self.plan(ends.requested_start, ends.requested_goal,
                                  _full_resolution(config, t_begin), should_stop=should_stop,
-                                 budget_s=_rest(budget_s, t_begin))
+                                 budget_s=_rest(budget_s, t_begin), pheromone=pheromone)
             raise NoPathError(f'internal check failed: the path from {_cell_text(ends.start)} '
                               f'to {_cell_text(ends.goal)} touches a blocked cell; refusing '
                               f'to return it')
@@ -732,12 +734,12 @@ class Planner:
         else:
             reason = (f'{outcome.stop_reason}; returned the {source} path'
                       + ('' if source == 'astar' else f' first found at iteration {iteration}'))
-        pheromone = None
-        if outcome is not None:
-            pheromone = outcome.pheromone
+        pheromone_map = None
+        if outcome is not None and outcome.pheromone is not None:
+            pheromone_map = outcome.pheromone
             if factor > 1:
-                pheromone = np.repeat(np.repeat(pheromone, factor, axis=0), factor, axis=1)
-                pheromone = pheromone[:self.grid.height, :self.grid.width]
+                pheromone_map = np.repeat(np.repeat(pheromone_map, factor, axis=0), factor,
+                                          axis=1)[:self.grid.height, :self.grid.width]
         guide_len = None
         if guide.cells is not None:
             guide_len = float(path_length(_join(ends.start, _to_fine(guide.cells, factor),
@@ -747,7 +749,7 @@ class Planner:
             config, ends, notes, status=STATUS_TIMEOUT if timed_out else STATUS_SUCCESS,
             reason=reason, raw=raw, smoothed=smoothed, t_begin=t_begin, times=times,
             astar_len=guide_len, iteration=iteration, outcome=outcome, history=history,
-            source=source, pheromone=pheromone, shortcut_fell_back=fell,
+            source=source, pheromone=pheromone_map, shortcut_fell_back=fell,
             reused=guide.reused)
 
     def _result(self, config: PlannerConfig, ends: _Endpoints, notes: list[str], *,
@@ -798,7 +800,7 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
          config: PlannerConfig | None = None, *,
          should_stop: Callable[[], bool] | None = None,
          budget_s: Callable[[], float] | None = None,
-         raw_grid: GridMap | None = None) -> PlanResult:
+         raw_grid: GridMap | None = None, pheromone: bool = False) -> PlanResult:
     """
     Plan a collision-free path on an inflated grid.
 
@@ -820,6 +822,9 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
     raw_grid : GridMap, optional
         The map before inflation (same geometry as ``grid``): the result then
         carries the path's clearance; NaN without it.
+    pheromone : bool
+        Fill :attr:`PlanResult.pheromone` with the colony's pheromone map (a
+        full-map array, 0.1-0.3 s on 16 M cells); None without it.
 
     Returns
     -------
@@ -863,7 +868,7 @@ def plan(grid: GridMap, start_cell: Sequence[int], goal_cell: Sequence[int],
 
     """
     return Planner(grid).plan(start_cell, goal_cell, config, should_stop=should_stop,
-                              budget_s=budget_s, raw_grid=raw_grid)
+                              budget_s=budget_s, raw_grid=raw_grid, pheromone=pheromone)
 
 
 def _rest(budget_s, t_begin: float):

@@ -67,7 +67,8 @@ class PlanResult:
     source : str
         ``'astar'`` or ``'colony'``: which candidate was returned.
     pheromone : ndarray of float32, shape (H, W), or None
-        Largest outgoing pheromone per cell after the last iteration.
+        Largest outgoing pheromone per cell after the last iteration, when the
+        plan was asked for it (``plan(..., pheromone=True)``) and ran the colony.
     ants_total, ants_arrived : int
         Ants that walked, and those that reached the goal, over all iterations.
     time_field_s : float

@@ -934,7 +934,8 @@ class AacoPlannerNode(Node):
                     f'{settings.max_planning_memory_mb:g} MiB (downsample_factor lowers it)')
             result = state.planner.plan(start_cell, goal_cell, config,
                                         should_stop=should_stop,
-                                        budget_s=self._current_budget_s)
+                                        budget_s=self._current_budget_s,
+                                        pheromone=settings.publish_pheromone)
             # The exact start and goal replace the end cell centres where the segment
             # stays clear: no sub-cell hooks, the same polyline as aaco_plan's.
             points = path_with_exact_ends(grid, result.waypoints_world, start_xy, goal_xy)
