@@ -193,3 +193,26 @@ def test_replans_never_longer_than_guide_plus_smoothing(seed):
         assert result.reused
         _assert_ok(grid, result, start, (79, 79))
         assert result.length_cells <= ref.length_cells + 1e-9
+
+
+def test_the_guides_programme_is_kept_counted_and_lent_to_the_next_replan():
+    grid = _grid(4)
+    goal = (79, 79)
+    planner = Planner(grid, replan_cache_mb=100)
+    config = PlannerConfig(seed=1)
+    planner.plan((0, 0), goal, config)
+    key = (1, 0.0, config.astar_connectivity)
+    state = planner.cache.lookup(key, goal)[1]
+    programme = state.programme
+    # Smoothed from the goal backwards: its first point is the goal.
+    assert programme is not None and tuple(programme.points[0]) == goal
+    assert state.nbytes >= state.field.nbytes + programme.nbytes
+    for near in ((10, 5), (30, 20)):
+        start = _free_start(grid, near)
+        again = planner.plan(start, goal, config)
+        ref = Planner(grid).plan(start, goal, config.replace(algorithm='astar'))
+        _assert_ok(grid, again, start, goal)
+        assert again.length_cells <= ref.length_cells * (1 + 1e-12)
+        kept = planner.cache.lookup(key, goal)[1].programme
+        assert kept is not programme and tuple(kept.points[-1]) == start
+        programme = kept

@@ -655,3 +655,60 @@ def test_batch_cost_refusals_are_not_shared():
     assert len(alone[0]) > 2 and alone[1].tolist()[:2] != alone[0].tolist()[:2]
     batch = smooth_paths(blocked, [q, k], cell_cost=cost, cost_weight=1.0)
     assert [b.tolist() for b in batch] == [a.tolist() for a in alone]
+
+
+# ---------------------------------------------------------------------------
+# Programmes kept from one call and lent to a later path with the same first points
+
+
+def _diverging(path, cut):
+    """The first ``cut`` points of ``path``, then back the way it came (a new way on)."""
+    return np.vstack([path[:cut], path[cut - 2::-1][:80]])
+
+
+@pytest.mark.parametrize('index', range(0, len(LONG_CASES), 2))
+@pytest.mark.parametrize('mode, weight', [('exact', 0.0), ('exact', 2.0), ('sampled', 0.0)])
+def test_a_programme_lends_its_first_points_and_changes_no_result(index, mode, weight):
+    blocked, path = LONG_CASES[index]
+    path = smoothing._dedupe(path)
+    cost = np.random.default_rng(index).random(blocked.shape).astype(np.float32) * 0.9
+    kw = dict(cell_cost=cost, cost_weight=weight)
+    _, (programme,) = smooth_paths(blocked, [path], mode, 0.5, 'optimal',
+                                   return_programmes=True, **kw)
+    assert programme is not None and len(programme.points) == len(path)
+    later = _diverging(path, len(path) // 2)
+    want = smooth_path(blocked, later, mode, 0.5, 'optimal', **kw)
+    (got,), (again,) = smooth_paths(blocked, [later], mode, 0.5, 'optimal',
+                                    programme=programme, return_programmes=True, **kw)
+    assert np.array_equal(got, want)
+    # Its own programme is whole: the lent part plus what it ran itself.
+    _, (fresh,) = smooth_paths(blocked, [later], mode, 0.5, 'optimal',
+                               return_programmes=True, **kw)
+    np.testing.assert_array_equal(again.parent, fresh.parent)
+    np.testing.assert_allclose(again.best, fresh.best, rtol=1e-12)
+
+
+def test_a_programme_is_used_only_with_its_own_settings():
+    blocked, path = LONG_CASES[0]
+    path = smoothing._dedupe(path)
+    _, (programme,) = smooth_paths(blocked, [path], 'exact', 0.5, 'optimal',
+                                   return_programmes=True)
+    # A forged programme (every point one step from the start) shows whether it was read.
+    forged = smoothing.OptimalProgramme(programme.points, np.zeros_like(programme.best),
+                                        np.zeros_like(programme.parent), programme.witness,
+                                        programme.key)
+    later = _diverging(path, len(path) // 2)
+    honest = smooth_path(blocked, later, 'exact', 0.5, 'optimal')
+    (lent,) = smooth_paths(blocked, [later], 'exact', 0.5, 'optimal', programme=forged)
+    assert not np.array_equal(lent, honest)
+    cost = np.zeros(blocked.shape, dtype=np.float32)
+    for other in (dict(mode='sampled'), dict(cost_weight=1.0, cell_cost=cost)):
+        mode = other.pop('mode', 'exact')
+        want = smooth_path(blocked, later, mode, 0.5, 'optimal', **other)
+        (got,) = smooth_paths(blocked, [later], mode, 0.5, 'optimal', programme=forged,
+                              **other)
+        assert np.array_equal(got, want)
+    # Greedy has no programme to take.
+    assert np.array_equal(smooth_paths(blocked, [later], 'exact', 0.5, 'greedy',
+                                       programme=forged)[0],
+                          smooth_path(blocked, later, 'exact', 0.5, 'greedy'))

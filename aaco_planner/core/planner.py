@@ -53,7 +53,7 @@ from .inflation import inflate_mask
 from .line_of_sight import segment_is_clear
 from .objective import cell_path_objective, path_clearance, path_objective
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
-from .smoothing import path_is_clear, smooth_path, smooth_paths
+from .smoothing import OptimalProgramme, path_is_clear, smooth_path, smooth_paths
 from .stop import StopSignal
 
 __all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell',
@@ -238,11 +238,15 @@ class _GoalState:
     #: (regions differ between starts), and values (warm_start).
     tau_index: NDArray[np.int64] | None = None
     tau_value: NDArray[np.float32] | None = None
+    #: The optimal-shortcut programme of the last guide, smoothed from the goal
+    #: backwards (a replan's guide ends on the same cells).
+    programme: OptimalProgramme | None = None
 
     @property
     def nbytes(self) -> int:
         total = self.field.nbytes
-        for part in (self.last_path, self.last_raw, self.tau_index, self.tau_value):
+        for part in (self.last_path, self.last_raw, self.tau_index, self.tau_value,
+                     self.programme):
             if part is not None:
                 total += part.nbytes
         return total
@@ -583,14 +587,7 @@ class Planner:
         if config.algorithm == 'astar':
             return None
         t0 = time.perf_counter()
-        free = self.free_padded() if pgrid.factor == 1 else None
         state = guide.state
-        if guide.field is not None:
-            region = make_region_from_field(pgrid.blocked, guide.field, pgrid.start,
-                                            config.region_detour, free_padded=free)
-        else:
-            region = make_region(pgrid.blocked, guide.region_mask, free_padded=free)
-        goal = pgrid.goal
         if guide.reused:
             # A replan: the cached field already says where the goal is; a few iterations
             # (warm-started, with warm_start) re-find the corridor.
@@ -599,6 +596,13 @@ class Planner:
             iterations = min(config.max_iterations, config.replan_iterations)
             config = config.replace(max_iterations=iterations,
                                     stagnation_limit=min(config.stagnation_limit, iterations))
+        free = self.free_padded() if pgrid.factor == 1 else None
+        if guide.field is not None:
+            region = make_region_from_field(pgrid.blocked, guide.field, pgrid.start,
+                                            config.region_detour, free_padded=free)
+        else:
+            region = make_region(pgrid.blocked, guide.region_mask, free_padded=free)
+        goal = pgrid.goal
         rng = np.random.default_rng(None if config.seed < 0 else config.seed)
         warm = state is not None and config.warm_start
         initial_tau = state.dense_tau(region) if warm and guide.reused else None
@@ -678,10 +682,23 @@ class Planner:
                 finalists = ([0] if guide.cells is not None else []) + \
                     order[:_OPTIMAL_FINALISTS]
                 candidates = [candidates[k] for k in finalists]
-                smoothed_all, fell_back = smooth_paths(
-                    pgrid.blocked, [raws[k] for k in finalists], config.smoothing,
-                    config.los_sample_step, 'optimal', cell_cost=pgrid.cost,
-                    cost_weight=weight, stop=cancel_only, return_fallback=True)
+                paths = [raws[k] for k in finalists]
+                # With a cache, the guide is smoothed from the goal backwards: the next
+                # plan to this goal descends the same field, its guide ends on the cells
+                # this one ends on, and the programme over them is kept and reused.
+                backwards = (state is not None and factor == 1 and guide.cells is not None)
+                if backwards:
+                    paths[0] = paths[0][::-1]
+                smoothed_all, fell_back, programmes = smooth_paths(
+                    pgrid.blocked, paths, config.smoothing, config.los_sample_step,
+                    'optimal', cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
+                    return_fallback=True,
+                    programme=state.programme if backwards else None,
+                    return_programmes=True)
+                if backwards:
+                    smoothed_all[0] = smoothed_all[0][::-1]
+                    if programmes[0] is not None:
+                        state.programme = programmes[0]
             best = None
             for (raw, source, iteration), smoothed, fb in zip(candidates, smoothed_all,
                                                               fell_back):

@@ -45,6 +45,7 @@ copies it once an anchor lies among the shared last points.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -56,8 +57,8 @@ from .line_of_sight import (check_sample_step, coarse_blocker, exact_blocker, ke
                             segments_clear,
                             touches)
 
-__all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OPTIMAL_WORK_CAP',
-           'WORK_PER_POP', 'WORK_PER_TEST']
+__all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OptimalProgramme',
+           'OPTIMAL_WORK_CAP', 'WORK_PER_POP', 'WORK_PER_TEST']
 
 #: Work units one path's optimal shortcutting may spend before it falls back to
 #: greedy: one per candidate pair scanned or heaped, :data:`WORK_PER_POP` per
@@ -510,13 +511,15 @@ def _common_run(points, lo_a, hi_a, lo_b, hi_b, from_end):
 
 @kernel
 def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, points,
-                offsets, work_cap, stop_flag, memo, keep, fell_back, floats, ints, rows):
+                offsets, given, work_cap, stop_flag, memo, keep, fell_back, floats, ints, rows):
     """
     Smooth every path ``points[offsets[p]:offsets[p + 1]]``; mark kept points in ``keep``.
 
     Paths share work with up to _DONORS earlier ones: optimal takes the
     programme over their longest common first points, greedy copies the chain
-    once it reaches a kept point in their common last points.
+    once it reaches a kept point in their common last points.  The first
+    ``given`` paths come with their optimal programme already filled in
+    (best, parent, witnesses, from an earlier call): donors only.
     """
     use_cost = cost_weight > 0.0
     count = offsets.shape[0] - 1
@@ -537,16 +540,16 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
     has_witnesses = ints[total + longest + 1 + count:total + longest + 1 + 2 * count]
     donors = ints[total + longest + 1 + 2 * count:].reshape((_DONORS, 4))
     for k in range(finished.shape[0]):
-        finished[k] = 0
-        has_witnesses[k] = 0
+        finished[k] = 1 if k < given else 0
+        has_witnesses[k] = 1 if k < given else 0
     witness_all = rows[:total]
-    for k in range(total):
+    for k in range(offsets[given], total):
         witness_all[k, 0] = 0
     witness_path = rows[total:total + longest + 1]
     witness_greedy = rows[total + longest + 1:total + longest + 3]
     witness_greedy[0, 0] = witness_greedy[1, 0] = 0
     boxes = rows[total + longest + 3:]
-    for p in range(count):
+    for p in range(given, count):
         lo = offsets[p]
         hi = offsets[p + 1]
         if hi - lo <= 2 or stop_flag[0] != 0:
@@ -597,6 +600,29 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
 
 # ---------------------------------------------------------------------------
 # Python API
+
+
+@dataclass(frozen=True, eq=False)
+class OptimalProgramme:
+    """
+    The optimal-shortcut programme of one path, for a later path to reuse.
+
+    The programme up to point ``j`` depends only on points ``0..j``, so a
+    path sharing the first points of this one takes their ``best`` weights,
+    ``parent`` links and witnesses (blocked squares) as they are.  Only good
+    on the map and with the settings it was made with (``key``).
+    """
+
+    points: NDArray[np.int64]
+    best: NDArray[np.float64]
+    parent: NDArray[np.int64]
+    witness: NDArray[np.int64]
+    key: tuple
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the arrays."""
+        return self.points.nbytes + self.best.nbytes + self.parent.nbytes + self.witness.nbytes
 
 
 def _dedupe(cells: ArrayLike) -> NDArray[np.intp]:
@@ -670,7 +696,9 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
 def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: str = 'exact',
                  step_cells: float = 0.5, shortcut: str = 'greedy', *,
                  cell_cost: NDArray[np.floating] | None = None, cost_weight: float = 0.0,
-                 stop=None, return_fallback: bool = False, work_cap: int | None = None):
+                 stop=None, return_fallback: bool = False, work_cap: int | None = None,
+                 programme: OptimalProgramme | None = None,
+                 return_programmes: bool = False):
     """
     Smooth several paths in one compiled call; see :func:`smooth_path`.
 
@@ -678,6 +706,12 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
     several of them are tested once.  Returns a list of paths, or with
     ``return_fallback`` a ``(paths, fell_back)`` pair (``fell_back`` a list of
     bool, one per path).
+
+    With ``shortcut='optimal'``, ``programme`` (from an earlier call on the
+    same map, same mode and weights; ignored otherwise) lends its work to any
+    path that shares its first points: the programme over those points is
+    not run again.  ``return_programmes`` appends a list with each path's
+    :class:`OptimalProgramme` (None where the search did not finish).
     """
     if shortcut not in ('greedy', 'optimal'):
         raise ValueError(f'shortcut must be greedy or optimal, got {shortcut!r}')
@@ -688,7 +722,11 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
         raise ValueError(f'cost_weight must be finite and >= 0, got {cost_weight}')
     if mode == 'none':
         out = [np.asarray(p, dtype=np.intp).reshape(-1, 2).copy() for p in paths]
-        return (out, [False] * len(out)) if return_fallback else out
+        result = (out, [False] * len(out)) if return_fallback else out
+        if not return_programmes:
+            return result
+        nothing = [None] * len(out)
+        return (*result, nothing) if return_fallback else (result, nothing)
     step = check_sample_step(step_cells) if mode == 'sampled' else 1.0
     blocked = kernel_array(blocked, np.bool_)
     if cost_weight > 0.0:
@@ -703,6 +741,12 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
     cap = OPTIMAL_WORK_CAP if work_cap is None else int(work_cap)
     flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
     deduped = [_dedupe(p) for p in paths]
+    key = (mode, float(step), cost_weight, blocked.shape)
+    given = 0
+    if (shortcut == 'optimal' and programme is not None and programme.key == key
+            and len(programme.points) > 2):
+        deduped.insert(0, programme.points)
+        given = 1
     lengths = np.array([len(p) for p in deduped], dtype=np.int64)
     offsets = np.zeros(len(deduped) + 1, dtype=np.int64)
     np.cumsum(lengths, out=offsets[1:])
@@ -716,10 +760,27 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
     floats = np.empty(total + 2 * longest)
     ints = np.empty(total + longest + 1 + 2 * count + 4 * _DONORS, dtype=np.int64)
     rows = np.empty((total + longest + 3 + longest // _BLOCK + 1, 4), dtype=np.int64)
+    if given:
+        n0 = len(programme.points)
+        floats[:n0] = programme.best
+        ints[:n0] = programme.parent
+        rows[:n0] = programme.witness
     _smooth_all(blocked, mode == 'sampled', step, cost, cost_weight, shortcut == 'optimal',
-                points, offsets, np.int64(cap), flag, memo, keep, fell_back, floats, ints, rows)
-    out = [deduped[k][keep[offsets[k]:offsets[k + 1]]] for k in range(len(deduped))]
-    return (out, fell_back.tolist()) if return_fallback else out
+                points, offsets, np.int64(given), np.int64(cap), flag, memo, keep, fell_back,
+                floats, ints, rows)
+    out = [deduped[k][keep[offsets[k]:offsets[k + 1]]] for k in range(given, len(deduped))]
+    fell = fell_back[given:].tolist()
+    result = (out, fell) if return_fallback else out
+    if not return_programmes:
+        return result
+    finished = ints[total + longest + 1:total + longest + 1 + count]
+    made: list[OptimalProgramme | None] = []
+    for k in range(given, count):
+        lo, hi = int(offsets[k]), int(offsets[k + 1])
+        done = shortcut == 'optimal' and finished[k] == 1
+        made.append(OptimalProgramme(deduped[k], floats[lo:hi].copy(), ints[lo:hi].copy(),
+                                     rows[lo:hi].copy(), key) if done else None)
+    return (*result, made) if return_fallback else (result, made)
 
 
 def path_is_clear(blocked: NDArray[np.bool_], waypoints: ArrayLike) -> bool:
