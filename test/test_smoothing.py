@@ -662,7 +662,7 @@ def test_batch_cost_refusals_are_not_shared():
 
 
 def _diverging(path, cut):
-    """The first ``cut`` points of ``path``, then back the way it came (a new way on)."""
+    """Return the first ``cut`` points of ``path``, then back the way it came (a new way on)."""
     return np.vstack([path[:cut], path[cut - 2::-1][:80]])
 
 
