@@ -11,7 +11,7 @@ from aaco_planner.core.costs import (cost_from_occupancy, cost_layer, distance_t
                                      inflation_cost, MAX_COST)
 from aaco_planner.core.errors import InvalidConfigError, InvalidMapError
 from aaco_planner.core.grid import GridMap
-from aaco_planner.core.inflation import inflate
+from aaco_planner.core.inflation import inflate, planning_grid
 
 
 def brute_force_distance(blocked: np.ndarray) -> np.ndarray:
@@ -250,3 +250,53 @@ def test_cost_layer_kernel_agrees_with_inflation_cost_of_the_distance(seed):
     reference = inflation_cost(distance_to_obstacles(blocked) * resolution_m, robot, reach, scale)
     np.testing.assert_allclose(layer, reference, rtol=1e-6, atol=0)
     assert ((layer > 0) == (reference > 0)).all()
+
+
+# --- planning_grid: the one map preparation of the node and aaco_plan ----------------------
+
+def _raw_with_wall() -> GridMap:
+    blocked = np.zeros((20, 30), bool)
+    blocked[:12, 14] = True
+    return GridMap(blocked, 0.05, -1.0, 2.0)
+
+
+def test_planning_grid_without_a_cost_source_is_plain_inflation():
+    raw = _raw_with_wall()
+    before = raw.blocked.copy()
+    for reach in (0.0, 0.1, 0.15):  # at most robot_radius: no gradient
+        grid = planning_grid(raw, 0.15, reach, 3.0)
+        assert grid.cost is None
+        np.testing.assert_array_equal(grid.blocked, inflate(raw, 0.15).blocked)
+        assert (grid.shape, grid.resolution_m, grid.origin_x_m, grid.origin_y_m) == \
+            (raw.shape, 0.05, -1.0, 2.0)
+    np.testing.assert_array_equal(raw.blocked, before)
+    assert raw.cost is None
+
+
+def test_planning_grid_with_a_gradient_carries_the_cost_layer():
+    raw = _raw_with_wall()
+    grid = planning_grid(raw, 0.15, 0.55, 3.0)
+    np.testing.assert_array_equal(grid.cost, cost_layer(raw.blocked, 0.05, 0.15, 0.55, 3.0))
+    np.testing.assert_array_equal(grid.blocked, inflate(raw, 0.15).blocked)
+    assert grid.cost[5, 20] == pytest.approx(math.exp(-3.0 * (0.3 - 0.15)), rel=1e-6)
+    assert raw.cost is None  # the raw map keeps no layer
+
+
+def test_planning_grid_keeps_a_costmaps_own_costs():
+    values = np.zeros((6, 8), dtype=np.int8)
+    values[:, 4] = 100
+    values[:, 3] = values[:, 5] = 50
+    costmap = GridMap.from_occupancy(values.reshape(-1), 8, 6, 0.05, occupied_threshold=99)
+    alone = planning_grid(costmap, 0.0, 0.0, 3.0)
+    np.testing.assert_array_equal(alone.cost, costmap.cost)
+    np.testing.assert_array_equal(alone.blocked, costmap.blocked)
+    both = planning_grid(costmap, 0.0, 0.2, 3.0)
+    np.testing.assert_array_equal(
+        both.cost, np.maximum(costmap.cost, cost_layer(costmap.blocked, 0.05, 0.0, 0.2, 3.0)))
+
+
+@pytest.mark.parametrize('args', [(-0.1, 0.5, 3.0), (math.nan, 0.5, 3.0), (0.1, 0.5, -1.0),
+                                  (0.1, math.inf, 3.0)])
+def test_planning_grid_refuses_bad_numbers(args):
+    with pytest.raises(InvalidConfigError):
+        planning_grid(_raw_with_wall(), *args)

@@ -347,3 +347,28 @@ def test_core_cells_are_labelled_with_row_col_and_metres():
                         grid)
     assert 'cell (row 444, col 205) at (x 3.21, y -1.50) m' in text
     assert 'cell (row 1, col 2) at (x 1.18, y -5.9' in text  # -5.935: rounding either way
+
+
+def test_the_node_prepares_its_map_with_the_shared_planning_grid(monkeypatch):
+    # Issue 10: the node and aaco_plan prepare a map with one core function, so they
+    # cannot drift.  _build_map_state uses nothing of the node, so no node is started.
+    from aaco_planner.core.inflation import planning_grid
+    from aaco_planner.ros import planner_node
+    from aaco_planner.ros.parameters import settings_from_values
+
+    calls = []
+
+    def spy(*args):
+        calls.append(args)
+        return planning_grid(*args)
+
+    monkeypatch.setattr(planner_node, 'planning_grid', spy)
+    settings = settings_from_values({'robot_radius': RADIUS, 'inflation_radius': 0.5,
+                                     'cost_scaling_factor': 2.0, 'cost_weight': 3.0})
+    state = planner_node.AacoPlannerNode._build_map_state(None, _map(), settings)
+    assert len(calls) == 1 and calls[0][1:] == (RADIUS, 0.5, 2.0)
+    expected = planning_grid(state.original, RADIUS, 0.5, 2.0)
+    np.testing.assert_array_equal(state.inflated.blocked, expected.blocked)
+    np.testing.assert_array_equal(state.inflated.cost, expected.cost)
+    assert state.inflated.cost.max() > 0.0 and state.original.cost is None
+    assert state.planner.raw_grid is state.original

@@ -25,12 +25,12 @@ __all__ = [
     'DEFAULT_MAX_MAP_CELLS', 'GridMap', 'PlanResult', 'STATUS_SUCCESS', 'STATUS_TIMEOUT',
 ]
 
-from .inflation import inflate, inflate_mask  # noqa: E402
+from .inflation import inflate, inflate_mask, planning_grid  # noqa: E402
 from .line_of_sight import segment_is_clear, segments_clear, segments_clear_sampled  # noqa: E402
 from .astar import astar, path_length  # noqa: E402
 from .smoothing import path_is_clear, smooth_path  # noqa: E402
 from .planner import nearest_free_cell, plan, Planner, plan_world  # noqa: E402
 
-__all__ += ['inflate', 'inflate_mask', 'segment_is_clear', 'segments_clear',
+__all__ += ['inflate', 'inflate_mask', 'planning_grid', 'segment_is_clear', 'segments_clear',
             'segments_clear_sampled', 'astar', 'path_length', 'path_is_clear', 'smooth_path',
             'nearest_free_cell', 'plan', 'Planner', 'plan_world']

@@ -1,9 +1,11 @@
 """
-Obstacle inflation by a robot radius.
+Obstacle inflation by a robot radius, and the map the planner plans on.
 
 Every cell whose centre lies within ``robot_radius_m / resolution`` cells
 (Euclidean, centre to centre) of a blocked cell's centre becomes blocked, so
-that the robot can then be planned as a point.
+that the robot can then be planned as a point.  :func:`planning_grid` is the
+one preparation of a raw map (cost layer, then inflation) that the node and
+``aaco_plan`` share.
 """
 
 from __future__ import annotations
@@ -13,10 +15,11 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from .costs import cost_layer
 from .errors import InvalidConfigError
 from .grid import GridMap
 
-__all__ = ['inflate', 'inflate_mask']
+__all__ = ['inflate', 'inflate_mask', 'planning_grid']
 
 # Slack on the squared-radius comparison, so a radius of exactly k cells
 # includes the cells at distance k despite floating-point division.
@@ -117,3 +120,54 @@ def inflate(grid: GridMap, robot_radius_m: float) -> GridMap:
     if not math.isfinite(radius) or radius < 0:
         raise InvalidConfigError(f'robot_radius_m must be finite and >= 0, got {robot_radius_m}')
     return grid.with_blocked(inflate_mask(grid.blocked, radius / grid.resolution_m))
+
+
+def planning_grid(raw: GridMap, robot_radius_m: float, inflation_radius_m: float,
+                  cost_scaling_factor: float) -> GridMap:
+    """
+    Return the grid a plan runs on: the raw map with its cost layer, inflated.
+
+    The cost layer (:func:`.costs.cost_layer`) is built when it has something
+    to show: an inflation gradient (``inflation_radius_m >
+    robot_radius_m``) or the map's own costs (``raw.cost``, e.g. a Nav2
+    costmap's values below ``occupied_threshold``).  Otherwise the grid has
+    no cost layer, and planning is length-only whatever ``cost_weight`` is.
+    The obstacles are then inflated by ``robot_radius_m`` (:func:`inflate`).
+    The node and ``aaco_plan`` both prepare their maps here.
+
+    Parameters
+    ----------
+    raw : GridMap
+        The map before inflation; not modified.
+    robot_radius_m : float
+        Robot radius [m], finite and >= 0.
+    inflation_radius_m, cost_scaling_factor : float
+        The gradient of :func:`.costs.inflation_cost` (Nav2's names) [m], [1/m].
+
+    Returns
+    -------
+    GridMap
+        Same geometry as ``raw``; ``cost`` is the cost layer or None.
+
+    Raises
+    ------
+    InvalidConfigError
+        If a radius or the scaling factor is negative or not finite.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> raw = GridMap(np.pad([[True]], 3), resolution_m=0.1)
+    >>> planning_grid(raw, 0.1, 0.0, 3.0).cost is None
+    True
+    >>> grid = planning_grid(raw, 0.1, 0.25, 3.0)
+    >>> int(grid.blocked.sum()), round(float(grid.cost[3, 5]), 4)
+    (5, 0.7408)
+
+    """
+    if inflation_radius_m > robot_radius_m or raw.cost is not None:
+        # The cost layer: the map's own costs (a Nav2 costmap) and the inflation gradient.
+        cost = cost_layer(raw.blocked, raw.resolution_m, robot_radius_m, inflation_radius_m,
+                          cost_scaling_factor, raw.cost)
+        raw = raw.with_cost(cost)
+    return inflate(raw, robot_radius_m)

@@ -124,7 +124,6 @@ from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from aaco_planner.core.budget import estimate_plan_memory_mb
-from aaco_planner.core.costs import cost_layer
 from aaco_planner.core.endpoints import path_with_exact_ends
 from aaco_planner.core import jit
 from aaco_planner.core.errors import GoalOutsideMapError
@@ -134,7 +133,7 @@ from aaco_planner.core.errors import PlanningCancelledError
 from aaco_planner.core.errors import PlanningError
 from aaco_planner.core.errors import StartOutsideMapError
 from aaco_planner.core.grid import GridMap
-from aaco_planner.core.inflation import inflate
+from aaco_planner.core.inflation import planning_grid
 from aaco_planner.core.planner import Planner
 from aaco_planner.core.result import PlanResult
 from aaco_planner.core.result import STATUS_TIMEOUT
@@ -556,15 +555,9 @@ class AacoPlannerNode(Node):
                 f'planning on this {original.width} x {original.height} map needs an estimated '
                 f'{estimate:.0f} MiB per plan, over max_planning_memory_mb = '
                 f'{settings.max_planning_memory_mb:g} MiB')
-        if settings.inflation_radius_m > settings.robot_radius_m or original.cost is not None:
-            # The cost layer: the map's own costs (a Nav2 costmap) and our inflation gradient.
-            cost = cost_layer(original.blocked, original.resolution_m, settings.robot_radius_m,
-                              settings.inflation_radius_m, settings.cost_scaling_factor,
-                              original.cost)
-            original_costed = original.with_cost(cost)
-        else:
-            original_costed = original
-        inflated = inflate(original_costed, settings.robot_radius_m)
+        # The cost layer and the inflation, as aaco_plan prepares its maps.
+        inflated = planning_grid(original, settings.robot_radius_m, settings.inflation_radius_m,
+                                 settings.cost_scaling_factor)
         return _MapState(msg=msg, frame_id=msg.header.frame_id, original=original,
                          inflated=inflated, key=settings.map_key(),
                          free_cells=_free_cells(inflated),
