@@ -116,6 +116,13 @@ def test_make_plan_path_ends_match_and_every_segment_is_clear(session):
     assert float(diag['planning_time_s']) > 0
     for key in ('iterations', 'dead_ants', 'reason'):
         assert key in diag
+    # J and its parts and the clearance, under the keys aaco_plan --json uses too.
+    from aaco_planner.core.result import OBJECTIVE_KEYS
+    numbers = {key: float(diag[key]) for key in OBJECTIVE_KEYS}
+    assert all(math.isfinite(v) for v in numbers.values()), numbers
+    assert numbers['objective'] == pytest.approx(numbers['objective_length_m'], abs=1e-6)
+    assert numbers['objective_cost'] == 0.0  # no cost layer on this map
+    assert RADIUS <= numbers['clearance_min_m'] <= numbers['clearance_mean_m']
 
 
 def test_start_equal_to_goal_is_refused_with_its_reason(session):

@@ -3,16 +3,21 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import math
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['PlanResult', 'STATUS_SUCCESS', 'STATUS_TIMEOUT']
+__all__ = ['PlanResult', 'STATUS_SUCCESS', 'STATUS_TIMEOUT', 'OBJECTIVE_KEYS', 'objective_values']
 
 #: The plan ran to its stopping rule.
 STATUS_SUCCESS = 'success'
 #: ``max_planning_time_s`` ran out; the best path found so far is returned.
 STATUS_TIMEOUT = 'timeout'
+#: The objective J, its parts and the path's clearance, under the names ``/diagnostics``
+#: and ``aaco_plan --json`` report them (the :class:`PlanResult` attributes).
+OBJECTIVE_KEYS = ('objective', 'objective_length_m', 'objective_cost', 'objective_turn',
+                  'clearance_min_m', 'clearance_mean_m')
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,3 +133,30 @@ class PlanResult:
     objective_turn: float = float('nan')
     clearance_min_m: float = float('nan')
     clearance_mean_m: float = float('nan')
+
+
+def objective_values(result: PlanResult | None) -> dict[str, float]:
+    """
+    Return the objective J, its parts and the clearance of a result, by :data:`OBJECTIVE_KEYS`.
+
+    Parameters
+    ----------
+    result : PlanResult or None
+        A plan; None (no plan) gives NaN for every key.
+
+    Returns
+    -------
+    dict
+        ``{key: float}``: J [m] and its unweighted parts (length [m], the
+        cost integral [m], the turning [rad]) as the plan computed them
+        (:func:`.objective.path_objective`), and the clearance [m] from the
+        raw map (NaN when the plan had no ``raw_grid``).
+
+    Examples
+    --------
+    >>> sorted(objective_values(None).items())[0]
+    ('clearance_mean_m', nan)
+
+    """
+    return {key: float(getattr(result, key)) if result is not None else math.nan
+            for key in OBJECTIVE_KEYS}

@@ -135,6 +135,7 @@ from aaco_planner.core.errors import StartOutsideMapError
 from aaco_planner.core.grid import GridMap
 from aaco_planner.core.inflation import planning_grid
 from aaco_planner.core.planner import Planner
+from aaco_planner.core.result import objective_values
 from aaco_planner.core.result import PlanResult
 from aaco_planner.core.result import STATUS_TIMEOUT
 from aaco_planner.ros.conversions import grid_from_occupancy_grid
@@ -1008,10 +1009,7 @@ class AacoPlannerNode(Node):
             'ants_arrived': str(result.ants_arrived if result is not None else 0),
             'source': result.source if result is not None else '',
             'reused': str(bool(result is not None and result.reused)).lower(),
-            **{name: _number_text(getattr(result, name, math.nan) if result is not None
-                                  else math.nan)
-               for name in ('objective', 'objective_length_m', 'objective_cost',
-                            'objective_turn', 'clearance_min_m', 'clearance_mean_m')},
+            **{name: _number_text(value) for name, value in objective_values(result).items()},
         }
         status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=outcome.reason,
                                   hardware_id=self.get_fully_qualified_name())
