@@ -12,6 +12,19 @@ Plan a Moving AI scenario (cells are ``x`` = column, ``y`` = row as in ``.scen``
 
     aaco_plan den312d.map --start 29 54 --goal 28 8 --algorithm astar
 
+Try the node's warehouse profile offline (the node's parameter YAML, its names)::
+
+    aaco_plan "$MAP" --world --start -13 -22 --goal 12 22 \
+        --params-file config/warehouse.yaml --json
+
+The settings are made in this order, each over the one before: ``--preset``
+(or ``--algorithm``), ``--params-file``, the flags ``--robot-radius``,
+``--occupied-threshold``, ``--allow-unknown``, ``--algorithm`` and ``--seed``,
+then ``--set``.  The map is prepared and planned on as the node does it
+(:func:`aaco_planner.core.inflation.planning_grid`, then
+:class:`aaco_planner.core.planner.Planner` with the raw map for the
+clearance).
+
 Exit status: 0 with a path, 2 for bad input (arguments, map, configuration,
 start/goal outside the map or occupied), 3 when no path exists.
 
@@ -35,6 +48,10 @@ from .core.endpoints import path_with_exact_ends, polyline_length_m
 from .core.errors import InvalidConfigError, InvalidMapError, NoPathError, PlanningError
 from .core.grid import GridMap
 from .core.maps import load_map_server_yaml, load_movingai_map
+from .core.result import objective_values
+# The node's parameter table (plain Python: rclpy is imported only to declare).
+from .ros.parameters import (default_values, MAP_SETTINGS, PARAMETER_BY_NAME, PARAMETERS,
+                             PlannerSettings, settings_from_values, value_problem)
 
 __all__ = ['main', 'build_parser', 'parse_set_options', 'EXIT_OK', 'EXIT_BAD_INPUT',
            'EXIT_NO_PATH']
@@ -50,7 +67,18 @@ _ALGORITHM_PRESETS = {
     'aco': ('traditional', {}),
     'astar': (None, {'algorithm': 'astar'}),
 }
-_FIELDS = {spec.name: spec for spec in CONFIG_FIELDS}
+#: Core field name -> the node's parameter name (three drop their unit suffix).
+_NODE_NAME = {spec.core_field: spec.name for spec in PARAMETERS if spec.core_field is not None}
+#: The node's parameters that aaco_plan uses: the algorithm fields and the map settings.
+_USED = frozenset(_NODE_NAME.values()) | frozenset(MAP_SETTINGS)
+#: The node's other parameters (topics, queue, threads, output, ...): accepted, ignored.
+_NODE_ONLY = tuple(spec.name for spec in PARAMETERS if spec.name not in _USED)
+#: Without --params-file: the core's defaults, and no inflation (``--robot-radius`` 0).
+_CLI_DEFAULTS = {**default_values(),
+                 **{_NODE_NAME[field.name]: field.default for field in CONFIG_FIELDS},
+                 'robot_radius': 0.0}
+#: Top-level keys of a parameter file that address this node.
+_NODE_KEYS = ('aaco_planner', '/aaco_planner', '/**')
 _MAP_SERVER_SUFFIXES = ('.yaml', '.yml')
 _MOVINGAI_SUFFIXES = ('.map',)
 #: What ``--png`` writes: a PNG, whatever matplotlib could also do.
@@ -72,7 +100,12 @@ def build_parser() -> argparse.ArgumentParser:
         description='Plan a path with the A*-guided ant colony planner on a map file '
                     '(map_server .yaml + .pgm/.png, or Moving AI .map).',
         epilog='Exit status: 0 path found, 2 bad input, 3 no path. '
-               'Configuration fields for --set: ' + ', '.join(_FIELDS) + '.')
+               'Parameters for --params-file and --set (the node\'s names): '
+               + ', '.join(name for name in PARAMETER_BY_NAME if name in _USED)
+               + '; --set also takes the core names ' + ', '.join(
+                   core for core, node in _NODE_NAME.items() if core != node)
+               + '. The node\'s other parameters are accepted and ignored: '
+               + ', '.join(_NODE_ONLY) + '.')
     parser.add_argument('map', metavar='MAP', help='map_server .yaml or Moving AI .map file')
     parser.add_argument('--start', nargs=2, metavar=('X', 'Y'), required=True,
                         help='start: cell x (column) and y (row) index of the grid, '
@@ -81,9 +114,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help='goal, same convention as --start')
     parser.add_argument('--world', action='store_true',
                         help='--start/--goal are world coordinates [m], not cell indices')
-    parser.add_argument('--robot-radius', type=float, default=0.0, metavar='M',
-                        help='inflate obstacles by this radius [m] (default 0)')
-    parser.add_argument('--algorithm', choices=sorted(_ALGORITHM_PRESETS), default='aaco',
+    parser.add_argument('--robot-radius', type=float, default=None, metavar='M',
+                        help='inflate obstacles by this radius [m] (the node\'s robot_radius; '
+                             'default 0, or the params file\'s)')
+    parser.add_argument('--algorithm', choices=sorted(_ALGORITHM_PRESETS), default=None,
                         help="aaco (A*-guided ACO, default), aco (the 'traditional' preset) "
                              'or astar (A* + smoothing only)')
     parser.add_argument('--preset', choices=sorted(PRESETS), default='default',
@@ -91,13 +125,19 @@ def build_parser() -> argparse.ArgumentParser:
                              "paper (the paper's A*-ACO rules), traditional (its baseline)")
     parser.add_argument('--seed', type=int, default=None, metavar='N',
                         help='random seed (reproducible plans)')
+    parser.add_argument('--params-file', metavar='FILE', default=None,
+                        help="the node's parameter YAML (<node name or /**>: ros__parameters: "
+                             '...), e.g. config/warehouse.yaml; names it leaves out take the '
+                             "node's defaults (robot_radius 0.3, max_planning_time 5.0); "
+                             'checked as the node checks it (strict types: 5.0, not 5)')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                         dest='overrides',
-                        help='override a configuration field, e.g. --set ant_count=20 '
-                             '(repeatable; bools take true/false)')
-    parser.add_argument('--occupied-threshold', type=int, default=65, metavar='V',
+                        help='override a parameter, e.g. --set ant_count=20 or '
+                             '--set inflation_radius=0.55 (repeatable; the node\'s names or '
+                             'the core\'s; bools take true/false)')
+    parser.add_argument('--occupied-threshold', type=int, default=None, metavar='V',
                         help='map_server maps: occupancy >= V is an obstacle (default 65)')
-    parser.add_argument('--allow-unknown', action='store_true',
+    parser.add_argument('--allow-unknown', action='store_true', default=None,
                         help='map_server maps: treat unknown cells as free')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--png', metavar='FILE', default=None,
@@ -106,22 +146,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _parse_value(name: str, text: str) -> Any:
-    """Convert ``text`` to the type of configuration field ``name``."""
-    spec = _FIELDS[name]
-    if spec.type is bool:
+def _parse_value(name: str, kind: type, text: str) -> Any:
+    """Convert ``text`` to ``kind``, the type of parameter ``name``."""
+    if kind is bool:
         lowered = text.strip().lower()
         if lowered == 'true':
             return True
         if lowered == 'false':
             return False
         raise InvalidConfigError(f'{name} is a bool: use true or false, got {text!r}')
-    if spec.type is int:
+    if kind is int:
         try:
             return int(text)
         except ValueError:
             raise InvalidConfigError(f'{name} must be an integer, got {text!r}') from None
-    if spec.type is float:
+    if kind is float:
         try:
             return float(text)
         except ValueError:
@@ -129,19 +168,41 @@ def _parse_value(name: str, text: str) -> Any:
     return text
 
 
+def _parsed_set_items(items: Sequence[str]) -> list[tuple[str, str, Any]]:
+    """Return ``(name as given, node name, typed value)`` per ``--set`` item, in order."""
+    parsed = []
+    for item in items:
+        name, sep, text = item.partition('=')
+        name = name.strip()
+        if not sep or not name:
+            raise InvalidConfigError(f'--set expects NAME=VALUE, got {item!r}')
+        node_name = name if name in PARAMETER_BY_NAME else _NODE_NAME.get(name)
+        if node_name is None:
+            raise InvalidConfigError(
+                f'unknown configuration field {name!r} in --set; valid names: '
+                f'{", ".join(PARAMETER_BY_NAME)} (the node\'s) and '
+                f'{", ".join(c for c, n in _NODE_NAME.items() if c != n)} (the core\'s)')
+        parsed.append((name, node_name,
+                       _parse_value(name, PARAMETER_BY_NAME[node_name].type, text)))
+    return parsed
+
+
 def parse_set_options(items: Sequence[str]) -> dict[str, Any]:
     """
-    Parse ``NAME=VALUE`` strings into typed configuration overrides.
+    Parse ``NAME=VALUE`` strings into typed parameter values.
 
     Parameters
     ----------
     items : sequence of str
-        ``--set`` arguments; a later one wins over an earlier one.
+        ``--set`` arguments: a node parameter name (``goal_tolerance``,
+        ``inflation_radius``, ...) or a core field name (``goal_tolerance_m``);
+        a later one wins over an earlier one.
 
     Returns
     -------
     dict
-        ``{name: value}`` with each value of its field's type.
+        ``{name: value}`` under the names as given, each value of its
+        parameter's type (an integer text is a float for a double).
 
     Raises
     ------
@@ -152,41 +213,139 @@ def parse_set_options(items: Sequence[str]) -> dict[str, Any]:
     --------
     >>> parse_set_options(['ant_count=20', 'astar_init=false', 'beta=5'])
     {'ant_count': 20, 'astar_init': False, 'beta': 5.0}
+    >>> parse_set_options(['inflation_radius=0.55', 'goal_tolerance_m=0'])
+    {'inflation_radius': 0.55, 'goal_tolerance_m': 0.0}
 
     """
-    overrides: dict[str, Any] = {}
-    for item in items:
-        name, sep, text = item.partition('=')
-        name = name.strip()
-        if not sep or not name:
-            raise InvalidConfigError(f'--set expects NAME=VALUE, got {item!r}')
-        if name not in _FIELDS:
-            raise InvalidConfigError(
-                f'unknown configuration field {name!r} in --set; valid names: '
-                f'{", ".join(_FIELDS)}')
-        overrides[name] = _parse_value(name, text)
-    return overrides
+    return {name: value for name, _, value in _parsed_set_items(items)}
 
 
-def _build_config(args: argparse.Namespace) -> PlannerConfig:
-    """Return the validated configuration for the command line."""
-    preset, base = _ALGORITHM_PRESETS[args.algorithm]
+def _flatten(values: dict, prefix: str = '') -> dict[str, Any]:
+    """Return nested parameter mappings as dotted names, as rcl reads them."""
+    flat: dict[str, Any] = {}
+    for key, value in values.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            flat.update(_flatten(value, name + '.'))
+        else:
+            flat[name] = value
+    return flat
+
+
+def _read_params_file(path_text: str | Path) -> dict[str, Any]:
+    """
+    Read the node's parameters from a ROS 2 parameter YAML file.
+
+    Parameters
+    ----------
+    path_text : str or path-like
+        A file of the form ``<node>: ros__parameters: {name: value, ...}``.
+        The node key is ``aaco_planner``, ``/aaco_planner`` or ``/**``
+        (several of them are merged in file order), or any single key.
+
+    Returns
+    -------
+    dict
+        ``{name: value}`` as written, every name and value checked with the
+        node's table (:func:`aaco_planner.ros.parameters.value_problem`).
+        The node-only names (topics, queue, threads, ...) are kept; the
+        caller ignores them.
+
+    Raises
+    ------
+    InvalidConfigError
+        For an unknown name or a bad value (type, range, choices), naming
+        the file, the parameter and the rule; all problems in one line.
+    _UsageError
+        When the file cannot be read, is not YAML or has no
+        ``ros__parameters``; code ``missing_dependency`` without PyYAML.
+
+    """
+    try:
+        import yaml
+    except ImportError:
+        raise _UsageError('--params-file needs PyYAML, which is not installed; install it '
+                          'with: pip install pyyaml', 'missing_dependency') from None
+    where = str(path_text)
+    try:
+        text = Path(path_text).read_text(encoding='utf-8')
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise _UsageError(f'cannot read --params-file {where}: {reason}') from None
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        line = f' at line {mark.line + 1}' if mark is not None else ''
+        raise _UsageError(f'{where} is not valid YAML ({problem}{line})') from None
+    shape = '<node name or /**>: ros__parameters: {name: value, ...}'
+    if not isinstance(document, dict) or not document:
+        raise _UsageError(f'{where} has no parameters: expected {shape}')
+    keys = [key for key in document if key in _NODE_KEYS]
+    if not keys and len(document) == 1:
+        keys = list(document)
+    if not keys:
+        raise _UsageError(f'{where} has parameters for several nodes '
+                          f'({", ".join(map(str, document))}), none of them '
+                          f'{", ".join(_NODE_KEYS)}')
+    values: dict[str, Any] = {}
+    for key in keys:
+        section = document[key]
+        if not isinstance(section, dict) or 'ros__parameters' not in section:
+            raise _UsageError(f'{where}: {key} has no ros__parameters: expected {shape}')
+        parameters = section['ros__parameters'] or {}
+        if not isinstance(parameters, dict):
+            raise _UsageError(f'{where}: {key}: ros__parameters is not a mapping: expected '
+                              f'{shape}')
+        values.update(_flatten(parameters))
+    problems = [problem for name, value in values.items()
+                if (problem := value_problem(str(name), value)) is not None]
+    if problems:
+        hint = (' (aaco_plan --help lists the parameters)'
+                if any(name not in PARAMETER_BY_NAME for name in values) else '')
+        raise InvalidConfigError(f'{where}: {"; ".join(problems)}{hint}')
+    return values
+
+
+def _build_settings(args: argparse.Namespace) -> PlannerSettings:
+    """
+    Return the validated settings of the command line, as the node would hold them.
+
+    Each layer overrides the one before: the defaults (the CLI's, or with
+    ``--params-file`` the node's), the preset, the params file, the flags,
+    ``--set``.
+    """
+    preset, base = _ALGORITHM_PRESETS[args.algorithm or 'aaco']
     preset = preset or args.preset
-    overrides = dict(base)
+    values = dict(default_values() if args.params_file is not None else _CLI_DEFAULTS)
+    values.update({_NODE_NAME[name]: value for name, value in PRESETS[preset].items()})
+    if args.params_file is not None:
+        values.update(_read_params_file(args.params_file))
+    flags: dict[str, Any] = {}
+    if args.algorithm is not None:
+        flags['algorithm'] = PlannerConfig.preset(preset, **base).algorithm
+    if args.robot_radius is not None:
+        flags['robot_radius'] = float(args.robot_radius)
+    if args.occupied_threshold is not None:
+        flags['occupied_threshold'] = args.occupied_threshold
+    if args.allow_unknown:
+        flags['allow_unknown'] = True
     if args.seed is not None:
-        overrides['seed'] = args.seed
-    overrides.update(parse_set_options(args.overrides))
-    return PlannerConfig.preset(preset, **overrides)
+        flags['seed'] = args.seed
+    values.update(flags)
+    values.update({node_name: value for _, node_name, value in _parsed_set_items(args.overrides)})
+    return settings_from_values(values)
 
 
-def _load_grid(path_text: str, args: argparse.Namespace) -> tuple[GridMap, str]:
+def _load_grid(path_text: str, settings: PlannerSettings) -> tuple[GridMap, str]:
     """Load the map file; return the grid and its kind."""
     path = Path(path_text)
     suffix = path.suffix.lower()
     if suffix in _MAP_SERVER_SUFFIXES:
         loaded = load_map_server_yaml(path)
-        return (loaded.to_grid(occupied_threshold=args.occupied_threshold,
-                               allow_unknown=args.allow_unknown), 'map_server')
+        return (loaded.to_grid(occupied_threshold=settings.occupied_threshold,
+                               allow_unknown=settings.allow_unknown), 'map_server')
     if suffix in _MOVINGAI_SUFFIXES:
         return load_movingai_map(path), 'movingai'
     raise InvalidMapError(
@@ -251,8 +410,9 @@ def _finite_or_none(value: float | None) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _result_json(result, grid: GridMap, args: argparse.Namespace, kind: str,
-                 config: PlannerConfig, startup_s: float = 0.0) -> dict[str, Any]:
+def _result_json(result, grid: GridMap, planning: GridMap, args: argparse.Namespace,
+                 kind: str, settings: PlannerSettings,
+                 startup_s: float = 0.0) -> dict[str, Any]:
     """
     Return the ``--json`` object of a successful plan.
 
@@ -261,8 +421,11 @@ def _result_json(result, grid: GridMap, args: argparse.Namespace, kind: str,
 
     ``path_world`` and ``length_m`` are the final polyline from the exact
     start to the exact goal (what the node publishes); ``length_cells`` is
-    the planner's length between cell centres.
+    the planner's length between cell centres.  The objective J, its parts
+    and the clearance are the node's ``/diagnostics`` values (of the plan's
+    waypoints; ``null`` where the node says ``nan``).
     """
+    config = settings.config
     waypoints = np.asarray(result.waypoints_cells).reshape(-1, 2)
     raw = np.asarray(result.raw_cells).reshape(-1, 2)
     return {
@@ -302,7 +465,11 @@ def _result_json(result, grid: GridMap, args: argparse.Namespace, kind: str,
         'map_width': grid.width,
         'map_height': grid.height,
         'resolution_m': grid.resolution_m,
-        'robot_radius_m': float(args.robot_radius),
+        'robot_radius_m': settings.robot_radius_m,
+        'inflation_radius_m': settings.inflation_radius_m,
+        'cost_scaling_factor': settings.cost_scaling_factor,
+        'cost_layer': planning.cost is not None,
+        **{key: _finite_or_none(value) for key, value in objective_values(result).items()},
     }
 
 
@@ -324,6 +491,9 @@ def _summary(result, grid: GridMap) -> str:
         f'guide {result.time_astar_s * 1000.0:.1f}, '
         f'colony {result.time_colony_s * 1000.0:.1f}, '
         f'smoothing {result.time_smoothing_s * 1000.0:.1f})',
+        f'  objective J {result.objective:.3f} m (length {result.objective_length_m:.3f} m, '
+        f'cost {result.objective_cost:.3f} m, turning {result.objective_turn:.3f} rad); '
+        f'clearance min {result.clearance_min_m:.3f} m, mean {result.clearance_mean_m:.3f} m',
         f'  {result.reason}',
     ]
     return '\n'.join(lines)
@@ -368,24 +538,28 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _fail("--png needs matplotlib, which is not installed; install it with: "
                          "pip install 'aaco_planner[plot]'", EXIT_BAD_INPUT, args,
                          'missing_dependency')
-    if not (math.isfinite(args.robot_radius) and args.robot_radius >= 0.0):
+    if args.robot_radius is not None and not (math.isfinite(args.robot_radius)
+                                              and args.robot_radius >= 0.0):
         return _fail(f'--robot-radius must be finite and >= 0, got {args.robot_radius}',
                      EXIT_BAD_INPUT, args, 'bad_argument')
 
     started = time.perf_counter()
     from .core import jit
-    from .core.inflation import inflate
-    from .core.planner import plan
+    from .core.inflation import planning_grid
+    from .core.planner import Planner
     jit.warm_up()  # compile or load the kernels here, so time_s is the plan alone
     startup_s = time.perf_counter() - started
 
     try:
-        config = _build_config(args)
-        grid, kind = _load_grid(args.map, args)
+        settings = _build_settings(args)
+        grid, kind = _load_grid(args.map, settings)
         start_rc, start_xy = _point_to_cell(grid, args.start, args.world, 'start')
         goal_rc, goal_xy = _point_to_cell(grid, args.goal, args.world, 'goal')
-        planning_grid = inflate(grid, args.robot_radius) if args.robot_radius > 0 else grid
-        result = plan(planning_grid, start_rc, goal_rc, config)
+        # As the node: the cost layer and the inflation, then a Planner that knows the raw
+        # map (for the clearance).  One plan: no replan cache.
+        planning = planning_grid(grid, settings.robot_radius_m, settings.inflation_radius_m,
+                                 settings.cost_scaling_factor)
+        result = Planner(planning, raw_grid=grid).plan(start_rc, goal_rc, settings.config)
     except _UsageError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT, args, exc.code)
     except NoPathError as exc:
@@ -394,19 +568,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(str(exc), EXIT_BAD_INPUT, args, exc.code)
 
     # The same ends as the node's Path: the exact points, no sub-cell hooks.
-    polyline = path_with_exact_ends(planning_grid, result.waypoints_world, start_xy, goal_xy)
+    polyline = path_with_exact_ends(planning, result.waypoints_world, start_xy, goal_xy)
     result = dataclasses.replace(result, waypoints_world=polyline,
                                  length_m=polyline_length_m(polyline))
 
     if args.png is not None:
         from .plotting import save_plan_png
         try:
-            save_plan_png(args.png, grid, planning_grid, result)
+            save_plan_png(args.png, grid, planning, result)
         except (RuntimeError, OSError) as exc:
             return _fail(f'cannot write {args.png}: {exc}', EXIT_BAD_INPUT, args, 'png_failed')
 
     if args.json:
-        print(json.dumps(_result_json(result, grid, args, kind, config, startup_s)))
+        print(json.dumps(_result_json(result, grid, planning, args, kind, settings,
+                                      startup_s)))
     else:
         print(_summary(result, grid))
         if args.png is not None:

@@ -404,3 +404,246 @@ def test_map_yaml_with_a_png_image(tmp_path, capsys):
     assert code == 0, err
     assert 'PGM' not in err
     assert max(y for _, y in out['waypoints_cells']) == 7  # through the gap (image row 0 = top)
+
+
+# ---------------------------------------------------------------------------
+# issue 10: the node's parameters (--params-file, --set) and its map preparation
+
+WAREHOUSE_PROFILE = REPO / 'config' / 'warehouse.yaml'
+WAREHOUSE_ENDS = ['--world', '--start', -13, -22, '--goal', 12, 22]
+# An open 30 x 15 room (1 m cells) with a block hanging from the top at x 12..17, y 0..7:
+# the shortest path from (2, 3) to (27, 3) runs along the block's lower edge.
+ROOM_ROWS = [''.join('@' if y <= 7 and 12 <= x <= 17 else '.' for x in range(30))
+             for y in range(15)]
+ROOM_ENDS = ['--start', 2, 3, '--goal', 27, 3, '--seed', 1]
+ROOM_GRADIENT = ['--set', 'inflation_radius=5.0', '--set', 'cost_scaling_factor=0.5']
+
+
+def write_params(path: Path, body: str, key: str = '/aaco_planner') -> Path:
+    """Write a node parameter file with ``body`` (YAML lines) under ``key``."""
+    lines = ''.join(f'    {line}\n' for line in body.splitlines())
+    path.write_text(f'{key}:\n  ros__parameters:\n{lines}')
+    return path
+
+
+def profile_values(**changes) -> dict:
+    """Return the warehouse profile's ros__parameters (read with PyYAML) with ``changes``."""
+    yaml = pytest.importorskip('yaml')
+    values = yaml.safe_load(WAREHOUSE_PROFILE.read_text())['/aaco_planner']['ros__parameters']
+    return {**values, **changes}
+
+
+@requires_planner
+def test_params_file_warehouse_profile_plans_like_a_direct_planner_call(capsys):
+    # The node's own profile on the bundled map, every value from the file: the CLI's
+    # answer is what Planner gives on the node's map preparation (built here by hand).
+    pytest.importorskip('yaml')
+    from aaco_planner.core.costs import cost_layer
+    from aaco_planner.core.inflation import inflate
+    from aaco_planner.core.planner import Planner
+    from aaco_planner.core.result import OBJECTIVE_KEYS
+    from aaco_planner.ros.parameters import settings_from_values
+
+    code, out, err = run_json([bundled_map_path(), *WAREHOUSE_ENDS, '--params-file',
+                               WAREHOUSE_PROFILE, '--seed', 4,
+                               '--set', 'max_planning_time=0.0'], capsys)
+    assert code == 0, err
+    settings = settings_from_values(profile_values(seed=4, max_planning_time=0.0))
+    assert (out['robot_radius_m'], out['inflation_radius_m'], out['cost_scaling_factor']) == \
+        (0.3, 0.55, 3.0)
+    assert out['cost_layer'] is True and out['algorithm'] == 'aaco'
+    raw = load_map_server_yaml(bundled_map_path()).to_grid(occupied_threshold=65)
+    costed = raw.with_cost(cost_layer(raw.blocked, raw.resolution_m, 0.3, 0.55, 3.0))
+    planner = Planner(inflate(costed, 0.3), raw_grid=raw)
+    start = raw.world_to_cell(-13.0, -22.0)
+    goal = raw.world_to_cell(12.0, 22.0)
+    direct = planner.plan(start, goal, settings.config)
+    assert out['waypoints_cells'] == [[c, r] for r, c in direct.waypoints_cells.tolist()]
+    assert out['raw_path_cells'] == [[c, r] for r, c in direct.raw_cells.tolist()]
+    for key in OBJECTIVE_KEYS:
+        assert out[key] == pytest.approx(getattr(direct, key), rel=1e-12), key
+    # J is length + 3 cost + 1 turning (the profile's weights); the path keeps off the racks.
+    assert out['objective'] == pytest.approx(out['objective_length_m'] + 3.0
+                                             * out['objective_cost'] + out['objective_turn'])
+    assert out['objective'] > out['objective_length_m']
+    assert 0.3 <= out['clearance_min_m'] <= out['clearance_mean_m']
+
+
+@requires_planner
+def test_plain_cli_plans_exactly_as_before(small_yaml, gap_map, capsys):
+    # Without the new options the CLI is what it was: core plan() on the grid inflated by
+    # --robot-radius (or on the map itself), with the preset's configuration.
+    from aaco_planner.core.config import PlannerConfig
+    from aaco_planner.core.inflation import inflate
+    from aaco_planner.core.maps import load_movingai_map
+    from aaco_planner.core.planner import plan
+
+    cases = [
+        (bundled_map_path(), load_map_server_yaml(bundled_map_path()).to_grid(),
+         [*WAREHOUSE_ENDS, '--robot-radius', 0.3], 0.3, PlannerConfig(seed=2)),
+        (small_yaml, load_map_server_yaml(small_yaml).to_grid(),
+         ['--start', 0, 0, '--goal', 6, 2], 0.0, PlannerConfig(seed=2)),
+        (gap_map, load_movingai_map(gap_map), ['--start', 1, 1, '--goal', 9, 9, '--preset',
+                                               'paper', '--robot-radius', 0.5],
+         0.5, PlannerConfig.preset('paper', seed=2)),
+    ]
+    for path, grid, argv, radius, config in cases:
+        code, out, err = run_json([path, *argv, '--seed', 2], capsys)
+        assert code == 0, err
+        planned_on = inflate(grid, radius) if radius > 0 else grid
+        cells = [int(v) for v in out['requested_start_cell'][::-1]], \
+            [int(v) for v in out['requested_goal_cell'][::-1]]
+        before = plan(planned_on, cells[0], cells[1], config)
+        assert out['waypoints_cells'] == [[c, r] for r, c in before.waypoints_cells.tolist()]
+        assert out['raw_path_cells'] == [[c, r] for r, c in before.raw_cells.tolist()]
+        assert out['length_cells'] == before.length_cells
+        assert out['iterations'] == before.iterations
+        assert out['cost_layer'] is False and out['inflation_radius_m'] == 0.0
+        assert out['objective'] == pytest.approx(before.objective, rel=1e-12)
+        assert out['objective_cost'] == 0.0 and out['clearance_min_m'] > 0.0
+
+
+@requires_planner
+def test_cost_layer_moves_the_path_only_with_a_cost_weight(tmp_path, capsys):
+    room = write_movingai(tmp_path / 'room.map', ROOM_ROWS)
+    plain = run_json([room, *ROOM_ENDS], capsys)[1]
+    costed = run_json([room, *ROOM_ENDS, *ROOM_GRADIENT], capsys)[1]
+    aware = run_json([room, *ROOM_ENDS, *ROOM_GRADIENT, '--set', 'cost_weight=3.0'],
+                     capsys)[1]
+    assert plain['cost_layer'] is False and costed['cost_layer'] is True
+    # cost_weight 0: the same path, now with the cost it collects along the block.
+    assert costed['waypoints_cells'] == plain['waypoints_cells']
+    assert costed['objective'] == plain['objective'] == plain['objective_length_m']
+    assert plain['objective_cost'] == 0.0 and costed['objective_cost'] > 1.0
+    # cost_weight 3: the path leaves the block's edge; J of the plain path would be higher.
+    assert aware['waypoints_cells'] != plain['waypoints_cells']
+    assert aware['objective_cost'] < 0.5 * costed['objective_cost']
+    assert aware['clearance_min_m'] > plain['clearance_min_m'] + 1.0
+    assert aware['objective'] < costed['objective_length_m'] + 3.0 * costed['objective_cost']
+    assert aware['objective_length_m'] > plain['objective_length_m']
+
+
+@requires_planner
+@pytest.mark.parametrize('key', ['/aaco_planner', 'aaco_planner', '/**', 'my_planner'])
+def test_params_file_node_keys(gap_map, tmp_path, capsys, key):
+    params = write_params(tmp_path / 'p.yaml', 'robot_radius: 1.0', key)
+    code, out, err = run_json([gap_map, '--start', 1, 1, '--goal', 9, 9,
+                               '--params-file', params], capsys)
+    assert code == 3 and out['code'] == 'no_path'  # 1 m closes the gap: the file was read
+
+
+@requires_planner
+def test_params_file_layers_preset_file_flags_set(gap_map, tmp_path, capsys):
+    args = [gap_map, '--start', 1, 1, '--goal', 9, 9, '--seed', 1]
+    closed = write_params(tmp_path / 'closed.yaml', 'robot_radius: 1.0\nalgorithm: astar')
+    assert run_json(args + ['--params-file', closed], capsys)[0] == 3
+    code, out, err = run_json(args + ['--params-file', closed, '--robot-radius', 0.5], capsys)
+    assert code == 0, err
+    assert out['robot_radius_m'] == 0.5 and out['algorithm'] == 'astar'
+    assert run_json(args + ['--params-file', closed, '--robot-radius', 0.5,
+                            '--set', 'robot_radius=1.0'], capsys)[0] == 3
+    # preset < file < --algorithm < --set, for the algorithm.
+    opened = write_params(tmp_path / 'open.yaml', "algorithm: 'astar'\nrobot_radius: 0.0")
+    for extra, algorithm in ([['--preset', 'traditional'], 'astar'],
+                             [['--preset', 'traditional', '--algorithm', 'aco'], 'aco'],
+                             [['--algorithm', 'aco', '--set', 'algorithm=aaco'], 'aaco']):
+        code, out, err = run_json(args + ['--params-file', opened] + extra, capsys)
+        assert code == 0, err
+        assert out['algorithm'] == algorithm, extra
+    # Names the file leaves out take the node's defaults (robot_radius 0.3 m), not the CLI's.
+    other = write_params(tmp_path / 'other.yaml', 'beta: 5.0')
+    assert run_json(args + ['--params-file', other], capsys)[1]['robot_radius_m'] == 0.3
+    assert run_json(args, capsys)[1]['robot_radius_m'] == 0.0
+
+
+@requires_planner
+def test_params_file_accepts_and_ignores_node_only_parameters(gap_map, tmp_path, capsys):
+    args = [gap_map, '--start', 1, 1, '--goal', 9, 9, '--seed', 1]
+    bare = write_params(tmp_path / 'bare.yaml', 'robot_radius: 0.5')
+    node_only = write_params(tmp_path / 'node.yaml', '\n'.join([
+        'robot_radius: 0.5', "map_topic: 'costmap'", 'planner_threads: 4',
+        'max_queued_plans: 2', 'path_resolution: 0.1', 'publish_pheromone: true',
+        'replan_cache_mb: 0.0', 'map_subscribe_transient_local: false']))
+    first = run_json(args + ['--params-file', bare], capsys)
+    second = run_json(args + ['--params-file', node_only], capsys)
+    assert first[0] == second[0] == 0, second[2]
+    assert first[1]['waypoints_cells'] == second[1]['waypoints_cells']
+    # The node's own files work as they are.
+    code, out, err = run_json(args + ['--params-file', REPO / 'config' / 'aaco_planner.yaml',
+                                      '--robot-radius', 0.0], capsys)
+    assert code == 0, err
+    assert out['robot_radius_m'] == 0.0
+
+
+@requires_planner
+@pytest.mark.parametrize('body, fragment', [
+    ('no_such_parameter: 1', "unknown parameter 'no_such_parameter'"),
+    ('robot_radius: 0.3\nfoo:\n  bar: 1.0', "unknown parameter 'foo.bar'"),
+    ('beta: 5', 'beta must be a double, got 5 (write 5.0)'),
+    ('ant_count: 0', 'ant_count'),
+    ("heuristic: 'nearest'", 'heuristic'),
+    ('allow_unknown: 1', 'allow_unknown must be a bool'),
+    ("map_topic: ''", 'map_topic must not be empty'),
+    ('tau_base: 20.0\ntau_astar: 10.0', 'tau_astar'),
+])
+def test_params_file_bad_names_and_values_exit_2_with_the_reason(gap_map, tmp_path, capsys,
+                                                                  body, fragment):
+    params = write_params(tmp_path / 'bad.yaml', body)
+    code, out, err = run_json([gap_map, '--start', 1, 1, '--goal', 9, 9,
+                               '--params-file', params], capsys)
+    assert code == 2
+    assert out['status'] == 'error' and out['code'] == 'invalid_config'
+    assert fragment in err and fragment in out['reason']
+    assert len(err.strip().splitlines()) == 1, err
+
+
+@requires_planner
+@pytest.mark.parametrize('text, fragment', [
+    (None, 'cannot read --params-file'),
+    ('/aaco_planner:\n  ros__parameters: [1, 2\n', 'not valid YAML'),
+    ('', 'has no parameters'),
+    ('just text', 'has no parameters'),
+    ('/aaco_planner:\n  beta: 5.0\n', 'has no ros__parameters'),
+    ('/a:\n  ros__parameters: {}\n/b:\n  ros__parameters: {}\n', 'several nodes (/a, /b)'),
+])
+def test_params_file_unusable_files_exit_2(gap_map, tmp_path, capsys, text, fragment):
+    params = tmp_path / 'p.yaml'
+    if text is not None:
+        params.write_text(text)
+    code, out, err = run_json([gap_map, '--start', 1, 1, '--goal', 9, 9,
+                               '--params-file', params], capsys)
+    assert code == 2 and out['status'] == 'error'
+    assert fragment in err
+    assert len(err.strip().splitlines()) == 1, err
+
+
+def test_parse_set_options_takes_the_node_names():
+    from aaco_planner.ros.parameters import PARAMETERS
+
+    for spec in PARAMETERS:
+        text = {bool: 'false', int: '3', float: '2.5', str: 'x'}[spec.type]
+        value = cli.parse_set_options([f'{spec.name}={text}'])[spec.name]
+        assert type(value) is spec.type, spec.name
+    assert cli.parse_set_options(['goal_tolerance=0.2', 'cost_scaling_factor=3']) == {
+        'goal_tolerance': 0.2, 'cost_scaling_factor': 3.0}
+
+
+@requires_planner
+def test_set_node_names(small_yaml, gap_map, capsys):
+    # goal_tolerance is the node's name of goal_tolerance_m; the later one wins.
+    args = [small_yaml, '--start', 0, 0, '--goal', 8, 6]
+    assert run_json(args + ['--set', 'goal_tolerance=0'], capsys)[1]['code'] == 'goal_occupied'
+    code, out, err = run_json(args + ['--set', 'goal_tolerance=0', '--set',
+                                      'goal_tolerance_m=1.0'], capsys)
+    assert code == 0, err
+    assert out['goal_cell'] != out['requested_goal_cell']
+    code, out, err = run_json([gap_map, '--start', 1, 1, '--goal', 9, 9, '--set',
+                               'inflation_radius=0.55', '--set', 'cost_scaling_factor=3',
+                               '--set', 'robot_radius=0.5'], capsys)
+    assert code == 0, err
+    assert (out['inflation_radius_m'], out['cost_scaling_factor'], out['robot_radius_m']) == \
+        (0.55, 3.0, 0.5)
+    assert out['cost_layer'] is True
+    code, out, err = run_json([gap_map, '--start', 1, 1, '--goal', 9, 9,
+                               '--set', 'inflation_radius=-1.0'], capsys)
+    assert code == 2 and 'inflation_radius' in err
