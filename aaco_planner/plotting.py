@@ -23,14 +23,19 @@ PLOT_INSTALL_HINT = "pip install 'aaco_planner[plot]'"
 # Cell classes drawn by the colour map: free, inflation, obstacle.
 _FREE, _INFLATION, _OBSTACLE = 0, 1, 2
 _COLOURS = ('#ffffff', '#b4b4b4', '#000000')
+# The cost layer on free cells: pale to dark purple (no path colour is purple); the
+# lower bound below 0 keeps the smallest costs visible against white.
+_COST_COLOURS = 'Purples'
+_COST_LOW, _COST_HIGH = -0.25, 1.0
 # Longest side of the picture [inches] at _DPI.
 _FIGURE_SIDE_IN = 10.0
 _DPI = 120
 
 
 def _import_matplotlib():
-    """Return ``(Figure, FigureCanvasAgg, ListedColormap)`` or raise a RuntimeError."""
+    """Return ``(Figure, FigureCanvasAgg, ListedColormap, colormaps)`` or raise a RuntimeError."""
     try:
+        from matplotlib import colormaps
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.colors import ListedColormap
         from matplotlib.figure import Figure
@@ -38,7 +43,7 @@ def _import_matplotlib():
         raise RuntimeError(
             f'drawing a PNG needs matplotlib, which is not installed ({exc}); '
             f'install it with: {PLOT_INSTALL_HINT}') from None
-    return Figure, FigureCanvasAgg, ListedColormap
+    return Figure, FigureCanvasAgg, ListedColormap, colormaps
 
 
 def save_plan_png(path: str | os.PathLike, grid_original: GridMap, grid_inflated: GridMap | None,
@@ -47,10 +52,12 @@ def save_plan_png(path: str | os.PathLike, grid_original: GridMap, grid_inflated
     Draw the map, the inflation, the raw and the smoothed path to a PNG.
 
     Free cells are white, obstacles black and cells blocked only by the
-    inflation grey.  The raw cell path is a thin line, the smoothed path a
-    thick line with its waypoints; the start is a green circle and the goal
-    a red star (hollow markers show a requested start/goal that was moved).
-    Axes are world metres (y up).
+    inflation grey.  When the plan's grid has a cost layer (``cost``, see
+    :func:`.core.inflation.planning_grid`), the free cells with a cost are
+    shaded pale to dark purple by it, with a colour bar.  The raw cell path
+    is a thin line, the smoothed path a thick line with its waypoints; the
+    start is a green circle and the goal a red star (hollow markers show a
+    requested start/goal that was moved).  Axes are world metres (y up).
 
     Parameters
     ----------
@@ -59,7 +66,9 @@ def save_plan_png(path: str | os.PathLike, grid_original: GridMap, grid_inflated
     grid_original : GridMap
         The map before inflation.
     grid_inflated : GridMap or None
-        The map the plan was made on (same shape); None draws no inflation.
+        The map the plan was made on (same shape), with its cost layer if it
+        has one; None draws no inflation and the cost layer of
+        ``grid_original``, if any.
     result : PlanResult
         The plan, in cells of ``grid_inflated`` (or ``grid_original``).
     title : str, optional
@@ -78,7 +87,7 @@ def save_plan_png(path: str | os.PathLike, grid_original: GridMap, grid_inflated
     about a second.
 
     """
-    Figure, FigureCanvasAgg, ListedColormap = _import_matplotlib()
+    Figure, FigureCanvasAgg, ListedColormap, colormaps = _import_matplotlib()
     if grid_inflated is not None and grid_inflated.shape != grid_original.shape:
         raise ValueError(f'grid_inflated shape {grid_inflated.shape} != grid_original shape '
                          f'{grid_original.shape}')
@@ -100,8 +109,18 @@ def save_plan_png(path: str | os.PathLike, grid_original: GridMap, grid_inflated
     axes = figure.add_subplot(1, 1, 1)
     axes.imshow(classes, cmap=ListedColormap(_COLOURS), vmin=0, vmax=2, origin='lower',
                 extent=extent, interpolation='nearest')
-
     plan_grid = grid_inflated if grid_inflated is not None else grid_original
+    if plan_grid.cost is not None:
+        # Under the obstacles and the inflation: only free cells with a cost are shaded.
+        shaded = np.ma.masked_where((classes != _FREE) | (plan_grid.cost <= 0.0),
+                                    plan_grid.cost)
+        if shaded.count():
+            layer = axes.imshow(shaded, cmap=colormaps[_COST_COLOURS], vmin=_COST_LOW,
+                                vmax=_COST_HIGH, origin='lower', extent=extent,
+                                interpolation='nearest')
+            bar = figure.colorbar(layer, ax=axes, fraction=0.04, pad=0.02)
+            bar.set_label('cost layer', fontsize=8)
+            bar.ax.set_ylim(0.0, 1.0)
     raw_xy = plan_grid.cells_to_world(result.raw_cells)
     smooth_xy = np.asarray(result.waypoints_world, dtype=np.float64).reshape(-1, 2)
     axes.plot(raw_xy[:, 0], raw_xy[:, 1], '-', color='#1f77b4', linewidth=1.0, alpha=0.8,

@@ -147,6 +147,39 @@ def test_save_plan_png_colours(tmp_path):
         save_plan_png(out, grid, GridMap(np.zeros((3, 3), bool)), fake_result(grid, [(0, 0)]))
 
 
+def _purple_pixels(path: Path) -> int:
+    """Count the pixels of the cost shading (purple: red and blue above green)."""
+    import matplotlib.image
+    rgb = np.round(np.asarray(matplotlib.image.imread(str(path)), dtype=np.float64)[..., :3]
+                   * 255.0).astype(int)
+    red, green, blue = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    return int(((blue - green > 25) & (red - green > 10)).sum())
+
+
+def test_save_plan_png_shades_the_cost_layer(tmp_path):
+    mpl = pytest.importorskip('matplotlib')
+    from aaco_planner.plotting import save_plan_png
+    blocked = np.zeros((20, 30), dtype=bool)
+    blocked[:, 15] = True
+    grid = GridMap(blocked, 0.1, 0.0, 0.0)
+    cost = np.zeros((20, 30), dtype=np.float32)
+    cost[:, 20:26] = 0.5
+    cost[:, 15] = 0.9  # under the obstacle: not drawn
+    plain, costed = tmp_path / 'plain.png', tmp_path / 'costed.png'
+    result = fake_result(grid, [(2, 2), (3, 3)])
+    save_plan_png(plain, grid, grid, result)
+    save_plan_png(costed, grid, grid.with_cost(cost), result)
+    assert _purple_pixels(plain) < 100  # a few where path colours blend
+    assert _purple_pixels(costed) > 10_000
+    # The cost 0.5 cells have the colour map's colour at 0.5 (on the -0.25..1 scale).
+    image = mpl.image.imread(str(costed))
+    colours = {tuple(px) for px in np.round(np.asarray(image, dtype=np.float64)[..., :3]
+                                            * 255.0).astype(int).reshape(-1, 3).tolist()}
+    expected = mpl.colormaps['Purples']((0.5 + 0.25) / 1.25)[:3]
+    assert tuple(int(round(255 * v)) for v in expected) in colours
+    assert (0, 0, 0) in colours  # the obstacle stays black
+
+
 def test_importing_cli_and_plotting_does_not_import_matplotlib():
     code = ('import sys, aaco_planner.cli, aaco_planner.plotting; '
             'sys.exit(int("matplotlib" in sys.modules))')
@@ -647,3 +680,17 @@ def test_set_node_names(small_yaml, gap_map, capsys):
     code, out, err = run_json([gap_map, '--start', 1, 1, '--goal', 9, 9,
                                '--set', 'inflation_radius=-1.0'], capsys)
     assert code == 2 and 'inflation_radius' in err
+
+
+@requires_planner
+def test_png_shows_the_cost_layer(tmp_path, capsys):
+    pytest.importorskip('matplotlib')
+    room = write_movingai(tmp_path / 'room.map', ROOM_ROWS)
+    plain, costed = tmp_path / 'plain.png', tmp_path / 'costed.png'
+    assert run([room, *ROOM_ENDS, '--png', plain], capsys)[0] == 0
+    code, out, err = run([room, *ROOM_ENDS, *ROOM_GRADIENT, '--set', 'cost_weight=3.0',
+                          '--png', costed], capsys)
+    assert code == 0, err
+    assert costed.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert _purple_pixels(plain) < 100  # a few where path colours blend
+    assert _purple_pixels(costed) > 10_000
