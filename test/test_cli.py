@@ -443,6 +443,8 @@ def test_map_yaml_with_a_png_image(tmp_path, capsys):
 # issue 10: the node's parameters (--params-file, --set) and its map preparation
 
 WAREHOUSE_PROFILE = REPO / 'config' / 'warehouse.yaml'
+requires_yaml = pytest.mark.skipif(importlib.util.find_spec('yaml') is None,
+                                   reason='--params-file needs PyYAML (the ROS wheels bring it)')
 WAREHOUSE_ENDS = ['--world', '--start', -13, -22, '--goal', 12, 22]
 # An open 30 x 15 room (1 m cells) with a block hanging from the top at x 12..17, y 0..7:
 # the shortest path from (2, 3) to (27, 3) runs along the block's lower edge.
@@ -466,6 +468,7 @@ def profile_values(**changes) -> dict:
     return {**values, **changes}
 
 
+@requires_yaml
 @requires_planner
 def test_params_file_warehouse_profile_plans_like_a_direct_planner_call(capsys):
     # The node's own profile on the bundled map, every value from the file: the CLI's
@@ -556,6 +559,7 @@ def test_cost_layer_moves_the_path_only_with_a_cost_weight(tmp_path, capsys):
     assert aware['objective_length_m'] > plain['objective_length_m']
 
 
+@requires_yaml
 @requires_planner
 @pytest.mark.parametrize('key', ['/aaco_planner', 'aaco_planner', '/**', 'my_planner'])
 def test_params_file_node_keys(gap_map, tmp_path, capsys, key):
@@ -565,6 +569,7 @@ def test_params_file_node_keys(gap_map, tmp_path, capsys, key):
     assert code == 3 and out['code'] == 'no_path'  # 1 m closes the gap: the file was read
 
 
+@requires_yaml
 @requires_planner
 def test_params_file_layers_preset_file_flags_set(gap_map, tmp_path, capsys):
     args = [gap_map, '--start', 1, 1, '--goal', 9, 9, '--seed', 1]
@@ -589,6 +594,7 @@ def test_params_file_layers_preset_file_flags_set(gap_map, tmp_path, capsys):
     assert run_json(args, capsys)[1]['robot_radius_m'] == 0.0
 
 
+@requires_yaml
 @requires_planner
 def test_params_file_accepts_and_ignores_node_only_parameters(gap_map, tmp_path, capsys):
     args = [gap_map, '--start', 1, 1, '--goal', 9, 9, '--seed', 1]
@@ -608,6 +614,7 @@ def test_params_file_accepts_and_ignores_node_only_parameters(gap_map, tmp_path,
     assert out['robot_radius_m'] == 0.0
 
 
+@requires_yaml
 @requires_planner
 @pytest.mark.parametrize('body, fragment', [
     ('no_such_parameter: 1', "unknown parameter 'no_such_parameter'"),
@@ -619,8 +626,7 @@ def test_params_file_accepts_and_ignores_node_only_parameters(gap_map, tmp_path,
     ("map_topic: ''", 'map_topic must not be empty'),
     ('tau_base: 20.0\ntau_astar: 10.0', 'tau_astar'),
 ])
-def test_params_file_bad_names_and_values_exit_2_with_the_reason(gap_map, tmp_path, capsys,
-                                                                  body, fragment):
+def test_params_file_bad_names_and_values_exit_2(gap_map, tmp_path, capsys, body, fragment):
     params = write_params(tmp_path / 'bad.yaml', body)
     code, out, err = run_json([gap_map, '--start', 1, 1, '--goal', 9, 9,
                                '--params-file', params], capsys)
@@ -630,6 +636,7 @@ def test_params_file_bad_names_and_values_exit_2_with_the_reason(gap_map, tmp_pa
     assert len(err.strip().splitlines()) == 1, err
 
 
+@requires_yaml
 @requires_planner
 @pytest.mark.parametrize('text, fragment', [
     (None, 'cannot read --params-file'),
@@ -694,3 +701,20 @@ def test_png_shows_the_cost_layer(tmp_path, capsys):
     assert costed.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert _purple_pixels(plain) < 100  # a few where path colours blend
     assert _purple_pixels(costed) > 10_000
+
+
+def test_params_file_without_pyyaml_says_so(gap_map, tmp_path, capsys, monkeypatch):
+    import builtins
+    real_import = builtins.__import__
+
+    def no_yaml(name, *args, **kwargs):
+        if name == 'yaml' or name.startswith('yaml.'):
+            raise ImportError(f'No module named {name!r}')
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, '__import__', no_yaml)
+    params = write_params(tmp_path / 'p.yaml', 'beta: 5.0')
+    code, out, err = run_json([gap_map, '--start', 1, 1, '--goal', 9, 9,
+                               '--params-file', params], capsys)
+    assert code == 2 and out['code'] == 'missing_dependency'
+    assert 'pip install pyyaml' in err
