@@ -116,6 +116,13 @@ def test_make_plan_path_ends_match_and_every_segment_is_clear(session):
     assert float(diag['planning_time_s']) > 0
     for key in ('iterations', 'dead_ants', 'reason'):
         assert key in diag
+    # J and its parts and the clearance, under the keys aaco_plan --json uses too.
+    from aaco_planner.core.result import OBJECTIVE_KEYS
+    numbers = {key: float(diag[key]) for key in OBJECTIVE_KEYS}
+    assert all(math.isfinite(v) for v in numbers.values()), numbers
+    assert numbers['objective'] == pytest.approx(numbers['objective_length_m'], abs=1e-6)
+    assert numbers['objective_cost'] == 0.0  # no cost layer on this map
+    assert RADIUS <= numbers['clearance_min_m'] <= numbers['clearance_mean_m']
 
 
 def test_start_equal_to_goal_is_refused_with_its_reason(session):
@@ -347,3 +354,28 @@ def test_core_cells_are_labelled_with_row_col_and_metres():
                         grid)
     assert 'cell (row 444, col 205) at (x 3.21, y -1.50) m' in text
     assert 'cell (row 1, col 2) at (x 1.18, y -5.9' in text  # -5.935: rounding either way
+
+
+def test_the_node_prepares_its_map_with_the_shared_planning_grid(monkeypatch):
+    # Issue 10: the node and aaco_plan prepare a map with one core function, so they
+    # cannot drift.  _build_map_state uses nothing of the node, so no node is started.
+    from aaco_planner.core.inflation import planning_grid
+    from aaco_planner.ros import planner_node
+    from aaco_planner.ros.parameters import settings_from_values
+
+    calls = []
+
+    def spy(*args):
+        calls.append(args)
+        return planning_grid(*args)
+
+    monkeypatch.setattr(planner_node, 'planning_grid', spy)
+    settings = settings_from_values({'robot_radius': RADIUS, 'inflation_radius': 0.5,
+                                     'cost_scaling_factor': 2.0, 'cost_weight': 3.0})
+    state = planner_node.AacoPlannerNode._build_map_state(None, _map(), settings)
+    assert len(calls) == 1 and calls[0][1:] == (RADIUS, 0.5, 2.0)
+    expected = planning_grid(state.original, RADIUS, 0.5, 2.0)
+    np.testing.assert_array_equal(state.inflated.blocked, expected.blocked)
+    np.testing.assert_array_equal(state.inflated.cost, expected.cost)
+    assert state.inflated.cost.max() > 0.0 and state.original.cost is None
+    assert state.planner.raw_grid is state.original

@@ -124,7 +124,6 @@ from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from aaco_planner.core.budget import estimate_plan_memory_mb
-from aaco_planner.core.costs import cost_layer
 from aaco_planner.core.endpoints import path_with_exact_ends
 from aaco_planner.core import jit
 from aaco_planner.core.errors import GoalOutsideMapError
@@ -134,8 +133,9 @@ from aaco_planner.core.errors import PlanningCancelledError
 from aaco_planner.core.errors import PlanningError
 from aaco_planner.core.errors import StartOutsideMapError
 from aaco_planner.core.grid import GridMap
-from aaco_planner.core.inflation import inflate
+from aaco_planner.core.inflation import planning_grid
 from aaco_planner.core.planner import Planner
+from aaco_planner.core.result import objective_values
 from aaco_planner.core.result import PlanResult
 from aaco_planner.core.result import STATUS_TIMEOUT
 from aaco_planner.ros.conversions import grid_from_occupancy_grid
@@ -556,15 +556,9 @@ class AacoPlannerNode(Node):
                 f'planning on this {original.width} x {original.height} map needs an estimated '
                 f'{estimate:.0f} MiB per plan, over max_planning_memory_mb = '
                 f'{settings.max_planning_memory_mb:g} MiB')
-        if settings.inflation_radius_m > settings.robot_radius_m or original.cost is not None:
-            # The cost layer: the map's own costs (a Nav2 costmap) and our inflation gradient.
-            cost = cost_layer(original.blocked, original.resolution_m, settings.robot_radius_m,
-                              settings.inflation_radius_m, settings.cost_scaling_factor,
-                              original.cost)
-            original_costed = original.with_cost(cost)
-        else:
-            original_costed = original
-        inflated = inflate(original_costed, settings.robot_radius_m)
+        # The cost layer and the inflation, as aaco_plan prepares its maps.
+        inflated = planning_grid(original, settings.robot_radius_m, settings.inflation_radius_m,
+                                 settings.cost_scaling_factor)
         return _MapState(msg=msg, frame_id=msg.header.frame_id, original=original,
                          inflated=inflated, key=settings.map_key(),
                          free_cells=_free_cells(inflated),
@@ -1016,10 +1010,7 @@ class AacoPlannerNode(Node):
             'ants_arrived': str(result.ants_arrived if result is not None else 0),
             'source': result.source if result is not None else '',
             'reused': str(bool(result is not None and result.reused)).lower(),
-            **{name: _number_text(getattr(result, name, math.nan) if result is not None
-                                  else math.nan)
-               for name in ('objective', 'objective_length_m', 'objective_cost',
-                            'objective_turn', 'clearance_min_m', 'clearance_mean_m')},
+            **{name: _number_text(value) for name, value in objective_values(result).items()},
         }
         status = DiagnosticStatus(level=level, name=DIAGNOSTIC_NAME, message=outcome.reason,
                                   hardware_id=self.get_fully_qualified_name())
