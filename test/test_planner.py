@@ -490,3 +490,46 @@ def test_plan_world_huge_coordinates(point):
         plan_world(grid, point, (0.1, 0.1))
     with pytest.raises(GoalOutsideMapError):
         plan_world(grid, (0.1, 0.1), point)
+
+
+_NOTHING_LEFT_TO_COMPILE = r'''
+import importlib, json
+import numpy as np
+from numba.core.registry import CPUDispatcher
+from aaco_planner.core import jit, GridMap, PlannerConfig
+from aaco_planner.core.inflation import planning_grid
+from aaco_planner.core.planner import Planner
+jit.warm_up()
+modules = [importlib.import_module('aaco_planner.core.' + name) for name in
+           ('astar', 'colony', 'costs', 'endpoints', 'field', 'inflation', 'line_of_sight',
+            'moves', 'objective', 'planner', 'smoothing')]
+def signatures():
+    return {f'{m.__name__}.{k}': [str(s) for s in v.signatures]
+            for m in modules for k, v in vars(m).items() if isinstance(v, CPUDispatcher)}
+before = signatures()
+blocked = np.zeros((60, 60), dtype=bool)
+blocked[10:50, 28:32] = True
+raw = GridMap(blocked, 0.05)            # GridMap arrays are read-only, as a node's are
+grid = planning_grid(raw, 0.1, 0.4, 3.0)
+planner = Planner(grid, 50, raw_grid=raw)
+for config in (PlannerConfig(seed=1), PlannerConfig(seed=1, cost_weight=3.0, turn_weight=1.0),
+               PlannerConfig(seed=1, warm_start=True, replan_iterations=2),
+               PlannerConfig(seed=1, downsample_factor=3, cost_weight=3.0),
+               PlannerConfig(seed=1, algorithm='astar', cost_weight=3.0)):
+    for start in ((5, 5), (8, 6)):
+        planner.plan(start, (55, 55), config)
+after = signatures()
+print(json.dumps({k: v for k, v in after.items() if v != before.get(k)}))
+'''
+
+
+def test_after_the_warm_up_a_plan_compiles_nothing():
+    # A kernel specialised on first use (a read-only map, a cost layer) would cost a
+    # user's first plan seconds of compiling, inside its time budget.
+    import json
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, '-c', _NOTHING_LEFT_TO_COMPILE], capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == {}

@@ -37,6 +37,7 @@ from .config import PlannerConfig
 from .errors import PlanningCancelledError
 from .heuristics import HEURISTIC_REGISTRY
 from .jit import kernel, register_warm_up
+from .line_of_sight import kernel_array
 from .moves import path_length
 from .objective import cell_path_objective
 from .smoothing import smooth_paths
@@ -611,7 +612,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                   if field is not None else np.zeros(1, dtype=np.float32))
     cost_weight = float(config.cost_weight) if cell_cost is not None else 0.0
     if cost_weight > 0.0:
-        cost_flat = np.ascontiguousarray(cell_cost, dtype=np.float32).reshape(-1)
+        cost_flat = kernel_array(cell_cost, np.float32).reshape(-1)
         if cost_flat.size != height * width:
             raise ValueError(f'cell_cost has {cost_flat.size} cells, the grid {height * width}')
     else:

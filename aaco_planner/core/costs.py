@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidConfigError, InvalidMapError
 from .jit import kernel, register_warm_up
+from .line_of_sight import kernel_array
 
 __all__ = ['MAX_COST', 'cost_from_occupancy', 'cost_layer', 'distance_to_obstacles',
            'inflation_cost']
@@ -162,7 +163,7 @@ def distance_to_obstacles(blocked: ArrayLike) -> NDArray[np.float64]:
         raise InvalidMapError(f'blocked must be a 2-D array, got shape {blocked.shape}')
     if blocked.size == 0:
         return np.zeros(blocked.shape, dtype=np.float64)
-    return np.sqrt(_squared_edt(np.ascontiguousarray(blocked)))
+    return np.sqrt(_squared_edt(kernel_array(blocked, np.bool_)))
 
 
 def _check_number(name: str, value: float) -> float:
@@ -321,7 +322,7 @@ def cost_layer(raw_blocked: ArrayLike, resolution_m: float, robot_radius_m: floa
     scale = _check_number('cost_scaling_factor', cost_scaling_factor)
     if reach > robot and blocked.any():
         # One pass from the squared transform: no float64 temporaries of the map's size.
-        layer = _inflation_layer(_squared_edt(np.ascontiguousarray(blocked)), resolution,
+        layer = _inflation_layer(_squared_edt(kernel_array(blocked, np.bool_)), resolution,
                                  robot, reach, scale, MAX_COST)
     else:
         layer = np.zeros(blocked.shape, dtype=np.float32)

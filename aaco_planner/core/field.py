@@ -29,6 +29,7 @@ from numpy.typing import DTypeLike, NDArray
 from .astar import _padded_cost, _raise_stopped
 from .errors import NoPathError
 from .jit import kernel, register_warm_up
+from .line_of_sight import kernel_array
 from .moves import CONNECTIVITIES, KNIGHT_COSTS, KNIGHT_CROSSED, KNIGHT_OFFSETS, move_table
 from .moves import NEIGHBOUR_OFFSETS, SQRT2, SQRT5, STEP_COSTS
 from .stop import StopSignal
@@ -547,7 +548,8 @@ def descend(field: NDArray[np.floating], start: tuple[int, int], *,
     field = np.asarray(field)
     if field.dtype not in (np.float32, np.float64):
         field = field.astype(np.float64)
-    blocked = np.asarray(blocked, dtype=bool)
+    # Writable, as the warm-up compiled it (a read-only map would compile the walk again).
+    blocked = kernel_array(blocked, np.bool_)
     if blocked.shape != field.shape:
         raise ValueError(f'blocked has shape {blocked.shape}, the field {field.shape}')
     height, width = field.shape

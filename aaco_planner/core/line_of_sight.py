@@ -306,7 +306,7 @@ def _touched_kernel(r0, c0, r1, c1, out):
 # copy reused while the original lives.  Only arrays owning their read-only data
 # are taken as immutable: a read-only view may see its base change.
 _READ_ONLY_COPIES: dict[int, tuple[weakref.ref, np.ndarray]] = {}
-_READ_ONLY_COPIES_MAX = 8
+_READ_ONLY_COPIES_MAX = 16
 
 
 def kernel_array(array: ArrayLike, dtype) -> np.ndarray:

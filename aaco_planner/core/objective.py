@@ -25,7 +25,7 @@ from .costs import inflation_cost
 from .errors import InvalidConfigError
 from .grid import GridMap
 from .jit import kernel, register_warm_up
-from .line_of_sight import segments_cost
+from .line_of_sight import kernel_array, segments_cost
 
 __all__ = ['CLEARANCE_STEP_M', 'Objective', 'cell_path_objective', 'mean_inflation_cost',
            'path_clearance', 'path_objective']
@@ -299,7 +299,8 @@ def path_objective(points_xy_m: ArrayLike, grid: GridMap, cost_weight: float,
     length = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
     cost = 0.0
     if grid.cost is not None and len(points) > 1:
-        cost = float(_cost_integral(u, v, grid.cost)) * grid.resolution_m
+        cost_layer = kernel_array(grid.cost, np.float32)
+        cost = float(_cost_integral(u, v, cost_layer)) * grid.resolution_m
     turn = _turn_rad(points)
     return Objective(length + cost_w * cost + turn_w * turn, length, cost, turn)
 
@@ -377,7 +378,7 @@ _ROW_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 def _row_tables(raw_grid: GridMap) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
     tables = _ROW_TABLES.get(raw_grid)
     if tables is None:
-        tables = _row_obstacles(np.ascontiguousarray(raw_grid.blocked))
+        tables = _row_obstacles(kernel_array(raw_grid.blocked, np.bool_))
         _ROW_TABLES[raw_grid] = tables
     return tables
 
