@@ -26,6 +26,7 @@ from nav_msgs.msg import OccupancyGrid
 from nav_msgs.msg import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from std_msgs.msg import Header
 
 from aaco_planner.core.errors import InvalidMapError
 from aaco_planner.core.grid import DEFAULT_MAX_MAP_CELLS
@@ -284,7 +285,9 @@ def path_from_waypoints(waypoints_xy: ArrayLike, frame_id: str, stamp=None, *,
     Returns
     -------
     nav_msgs.msg.Path
-        Each pose but the last faces along the segment it starts.
+        Each pose but the last faces along the segment it starts.  The poses
+        share one ``Header`` object, and those of a segment one orientation
+        ``Quaternion``: assign new ones rather than editing them in place.
 
     Raises
     ------
@@ -301,37 +304,41 @@ def path_from_waypoints(waypoints_xy: ArrayLike, frame_id: str, stamp=None, *,
         keep = np.ones(len(points), dtype=bool)
         keep[1:] = np.any(np.diff(points, axis=0) != 0.0, axis=1)
         points = points[keep]
-    xs: list[NDArray[np.float64]] = []
-    ys: list[NDArray[np.float64]] = []
-    yaws: list[NDArray[np.float64]] = []
-    for a, b in zip(points[:-1], points[1:]):
-        delta = b - a
-        length = float(np.hypot(delta[0], delta[1]))
-        steps = max(1, math.ceil(length / resolution_m - 1e-9))
-        t = np.arange(steps, dtype=np.float64) / steps
-        xs.append(a[0] + t * delta[0])
-        ys.append(a[1] + t * delta[1])
-        yaws.append(np.full(steps, math.atan2(delta[1], delta[0])))
     path = Path()
     path.header.frame_id = frame_id
     if stamp is not None:
         path.header.stamp = stamp
     if len(points) == 0:
         return path
-    all_x = np.concatenate(xs + [points[-1:, 0]])
-    all_y = np.concatenate(ys + [points[-1:, 1]])
-    last_yaw = yaws[-1][-1] if yaws else 0.0
-    all_yaw = np.concatenate(yaws + [np.array([last_yaw])])
+    # Message objects cost ~10 us each to make and hold the GIL (a 50 m path at 0.03 m
+    # has 1700 poses, and the node's workers share the GIL): the poses of one segment
+    # share one orientation, every pose one header; fields are set through local names.
+    header = Header(frame_id=frame_id)
+    if stamp is not None:
+        header.stamp = stamp
     poses = []
-    for x, y, yaw in zip(all_x.tolist(), all_y.tolist(), all_yaw.tolist()):
-        pose = PoseStamped()
-        pose.header.frame_id = frame_id
-        if stamp is not None:
-            pose.header.stamp = stamp
-        pose.pose.position.x = x
-        pose.pose.position.y = y
-        pose.pose.orientation = quaternion_from_yaw(yaw)
-        poses.append(pose)
+    last_q = quaternion_from_yaw(0.0)
+    for a, b in zip(points[:-1], points[1:]):
+        delta = b - a
+        length = float(np.hypot(delta[0], delta[1]))
+        steps = max(1, math.ceil(length / resolution_m - 1e-9))
+        t = np.arange(steps, dtype=np.float64) / steps
+        last_q = quaternion_from_yaw(math.atan2(delta[1], delta[0]))
+        for x, y in zip((a[0] + t * delta[0]).tolist(), (a[1] + t * delta[1]).tolist()):
+            pose = PoseStamped()
+            pose.header = header
+            inner = pose.pose
+            position = inner.position
+            position.x = x
+            position.y = y
+            inner.orientation = last_q
+            poses.append(pose)
+    end = PoseStamped()
+    end.header = header
+    end.pose.position.x = float(points[-1, 0])
+    end.pose.position.y = float(points[-1, 1])
+    end.pose.orientation = last_q
+    poses.append(end)
     if goal_orientation is not None:
         q = goal_orientation
         poses[-1].pose.orientation = Quaternion(x=float(q.x), y=float(q.y), z=float(q.z),
