@@ -29,7 +29,7 @@ and reported (``return_fallback=True``).
 
 Most candidates are hidden behind obstacles, and refused without a walk:
 each refused segment leaves a *witness*, the largest blocked square (up to
-17 x 17 cells) around the blocked cell found, and any later segment touching
+33 x 33 cells) around the blocked cell found, and any later segment touching
 a witness is blocked (one integer test).  What a point sees behind a convex
 square is convex, so a block of 16 consecutive candidates whose bounding box
 lies in a witness's shadow is refused at once.  Only then come a memo of
@@ -77,7 +77,7 @@ WORK_PER_POP = 16
 _PREFILTER_STEP = 4.0
 # Largest half-size [cells] of the blocked square grown around a blocking cell:
 # a segment touching the square is blocked, so one witness refuses many segments.
-_WITNESS_MAX_HALF = 8
+_WITNESS_MAX_HALF = 16
 # Earlier paths each path is compared with for shared first or last points.
 _DONORS = 16
 # Points per block of the optimal search's candidate scan (see _shadowed).
