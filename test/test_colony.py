@@ -272,3 +272,31 @@ def test_inputs_not_mutated():
     before_b, before_c = blocked.copy(), cells.copy()
     _run(blocked, (0, 0), (13, 13), 0, guide=cells)
     assert np.array_equal(blocked, before_b) and np.array_equal(cells, before_c)
+
+
+def test_a_reused_scratch_gives_the_same_run_and_lends_one_set_per_run():
+    from aaco_planner.core.colony import ColonyScratch, ScratchPool
+    blocked, cells, _ = _connected_map(2)
+    field = cost_to_go(blocked, (13, 13))
+    region = make_region(blocked, np.isfinite(field))
+    config = PlannerConfig(max_iterations=6, stagnation_limit=0, ant_count=5)
+
+    def run(scratch):
+        return run_colony(blocked, (0, 0), (13, 13), config, np.random.default_rng(3),
+                          region=region, field=field, guide_cells=cells, keep_tau=True,
+                          scratch=scratch)
+
+    fresh = run(None)
+    scratch = ColonyScratch()
+    for _ in range(2):  # the second run finds the first one's values in the arrays
+        again = run(scratch)
+        assert np.array_equal(again.history, fresh.history)
+        assert np.array_equal(again.tau, fresh.tau)
+        assert np.array_equal(again.pheromone, fresh.pheromone)
+    # The kept pheromone is the caller's, not a view of the scratch a next run overwrites.
+    assert not np.shares_memory(again.tau, scratch.tau(1, 0.0))
+    pool = ScratchPool()
+    with pool.borrow() as a, pool.borrow() as b:
+        assert a is not b
+    with pool.borrow() as c:
+        assert c in (a, b)

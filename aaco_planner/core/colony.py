@@ -26,8 +26,10 @@ than the region, since visited cells are tabu.  Pheromone is read as at least
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 import math
+import threading
 from typing import Callable
 
 import numpy as np
@@ -43,8 +45,8 @@ from .objective import cell_path_objective
 from .smoothing import smooth_paths
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
-__all__ = ['ColonyOutcome', 'ColonyRegion', 'make_region', 'make_region_from_field',
-           'padded_free', 'run_colony', 'TAU_FLOOR']
+__all__ = ['ColonyOutcome', 'ColonyRegion', 'ColonyScratch', 'ScratchPool', 'make_region',
+           'make_region_from_field', 'padded_free', 'run_colony', 'TAU_FLOOR']
 
 #: Smallest pheromone value an ant sees on a move (numerical guard, ours).
 TAU_FLOOR = 1e-150
@@ -469,6 +471,66 @@ def _pheromone_map(tau, touched, untouched, cells, scale, out):
         out[cells[i]] = best
 
 
+class ColonyScratch:
+    """
+    The colony's largest per-plan arrays (pheromone, ant marks), kept for the next run.
+
+    On a large region these are hundreds of MB, and fresh memory costs its page
+    faults on every plan (0.2-0.5 s on 16 M cells); a :class:`ScratchPool`
+    lends one set to each plan running at a time.
+    """
+
+    def __init__(self) -> None:
+        self._tau = np.zeros(0, dtype=np.float32)
+        self._stamp = np.zeros(0, dtype=np.int32)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held."""
+        return self._tau.nbytes + self._stamp.nbytes
+
+    def tau(self, size: int, value: float) -> NDArray[np.float32]:
+        """Return ``size`` pheromone values, all ``value`` (grown when too small)."""
+        if self._tau.size < size:
+            self._tau = np.empty(size, dtype=np.float32)
+        out = self._tau[:size]
+        out.fill(value)
+        return out
+
+    def stamp(self, size: int) -> NDArray[np.int32]:
+        """Return ``size`` ant marks, all -1 (grown when too small)."""
+        if self._stamp.size < size:
+            self._stamp = np.empty(size, dtype=np.int32)
+        out = self._stamp[:size]
+        out.fill(-1)
+        return out
+
+
+class ScratchPool:
+    """Scratch sets for the colony runs of one planner, one per plan running at a time."""
+
+    def __init__(self) -> None:
+        self._free: list[ColonyScratch] = []
+        self._lock = threading.Lock()
+
+    @contextmanager
+    def borrow(self):
+        """Lend a scratch set for one run; it comes back when the run ends."""
+        with self._lock:
+            scratch = self._free.pop() if self._free else ColonyScratch()
+        try:
+            yield scratch
+        finally:
+            with self._lock:
+                self._free.append(scratch)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the sets not lent out."""
+        with self._lock:
+            return sum(s.nbytes for s in self._free)
+
+
 @dataclass(frozen=True, eq=False)
 class ColonyOutcome:
     """
@@ -536,7 +598,8 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                keep_tau: bool = False,
                cell_cost: NDArray[np.floating] | None = None,
                resolution_m: float = 1.0, per_iteration: int = 1,
-               pheromone_map: bool = True) -> ColonyOutcome:
+               pheromone_map: bool = True,
+               scratch: ColonyScratch | None = None) -> ColonyOutcome:
     """
     Run the colony from ``start`` to ``goal`` (``(row, col)`` cells of the region).
 
@@ -575,6 +638,9 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     pheromone_map : bool
         Make :attr:`ColonyOutcome.pheromone` (a full-map array: 0.1-0.3 s on
         16 M cells); None without it.
+    scratch : ColonyScratch, optional
+        Arrays to reuse for the pheromone and the ant marks (their memory
+        is already paged in); fresh ones without it.
     cell_cost : ndarray of float, shape (H, W), optional
         The cost layer of the planning grid, in [0, 1).  With
         ``config.cost_weight`` > 0 a move costs its length times ``1 +
@@ -627,6 +693,8 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         spread = (config.tau_astar - config.tau_base) / top if top > 0 else 0.0
         tau = (np.float32(config.tau_base) + initial_tau * np.float32(spread)).astype(
             np.float32)
+    elif scratch is not None:
+        tau = scratch.tau(n_region * 8, config.tau_base)
     else:
         tau = np.full(n_region * 8, config.tau_base, dtype=np.float32)
     # The value every move keeps until a deposit or the seeding reaches its cell.
@@ -642,7 +710,8 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                        _cells_to_moves(flat, width, _DR, _DC), np.float32(config.tau_astar),
                        warm)
     prune_k = config.pruning_k if config.pruning_k < 8 else 8
-    stamp = np.full(n_region, -1, dtype=np.int32)
+    stamp = (scratch.stamp(n_region) if scratch is not None
+             else np.full(n_region, -1, dtype=np.int32))
     stamp_base = 0
     score_smoothed = config.deposit_length == 'smoothed' and config.smoothing != 'none'
     score_cache: dict[bytes, float] = {}
@@ -751,7 +820,8 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         pheromone = pheromone.reshape(height + 2, width + 2)[1:-1, 1:-1]
     final_tau = None
     if keep_tau:
-        final_tau = tau if scale == 1.0 else tau * np.float32(scale)
+        # A copy when tau is the scratch's: the next run overwrites it.
+        final_tau = tau * np.float32(scale) if scale != 1.0 or scratch is not None else tau
     return ColonyOutcome(best_cells, best_length, best_iteration, kept,
                          np.asarray(history, dtype=np.float64), ants_total, ants_arrived,
                          iteration, timed_out, stop_reason, pheromone, final_tau, warm)

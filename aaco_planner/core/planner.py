@@ -41,8 +41,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .astar import astar, path_length
-from .colony import ColonyOutcome, make_region, make_region_from_field, padded_free, \
-    run_colony
+from .colony import (ColonyOutcome, make_region, make_region_from_field, padded_free,
+                     run_colony, ScratchPool)
 from .config import PlannerConfig, PRESETS
 from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidMapError, NoPathError,
                      PlanningError,                      StartOccupiedError, StartOutsideMapError)
@@ -375,6 +375,8 @@ class Planner:
         self.cache = ReplanCache(replan_cache_mb)
         # Plans may run on several threads at once; the cache is shared.
         self._cache_lock = threading.Lock()
+        #: The colony's big arrays, reused from plan to plan (one set per running plan).
+        self.scratch = ScratchPool()
 
     def free_padded(self) -> NDArray[np.uint8]:
         """Return the padded free mask of the full-resolution grid (made once)."""
@@ -606,12 +608,14 @@ class Planner:
         rng = np.random.default_rng(None if config.seed < 0 else config.seed)
         warm = state is not None and config.warm_start
         initial_tau = state.dense_tau(region) if warm and guide.reused else None
-        outcome = run_colony(pgrid.blocked, pgrid.start, goal, config, rng,
-                             region=region, field=guide.field, guide_cells=guide.cells,
-                             stop=stop, initial_tau=initial_tau, keep_tau=warm,
-                             cell_cost=pgrid.cost,
-                             resolution_m=self.grid.resolution_m * pgrid.factor,
-                             pheromone_map=pheromone, **self._candidate_options(config))
+        with self.scratch.borrow() as scratch:
+            outcome = run_colony(pgrid.blocked, pgrid.start, goal, config, rng,
+                                 region=region, field=guide.field, guide_cells=guide.cells,
+                                 stop=stop, initial_tau=initial_tau, keep_tau=warm,
+                                 cell_cost=pgrid.cost,
+                                 resolution_m=self.grid.resolution_m * pgrid.factor,
+                                 pheromone_map=pheromone, scratch=scratch,
+                                 **self._candidate_options(config))
         if warm:
             state.keep_tau(outcome.tau, region)
         times['colony'] = time.perf_counter() - t0
