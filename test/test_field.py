@@ -460,3 +460,16 @@ def test_detour_of_every_8_connected_move_on_a_16_connected_field_is_not_negativ
                     continue
                 step = path_cost([(r, c), (nr, nc)], **cost)
                 assert step + field[nr, nc] - field[r, c] >= -1e-9
+
+
+def test_a_reused_workspace_gives_the_same_field():
+    from aaco_planner.core.field import FieldWorkspace
+    rng = np.random.default_rng(4)
+    workspace = FieldWorkspace()
+    for size, connectivity in ((30, 8), (50, 16), (20, 16)):  # shrinking reuses the bigger one
+        blocked = rng.random((size, size)) < 0.2
+        blocked[0, 0] = False
+        want = cost_to_go(blocked, (0, 0), connectivity=connectivity)
+        got = cost_to_go(blocked, (0, 0), connectivity=connectivity, workspace=workspace)
+        assert np.array_equal(got, want)
+        assert not np.shares_memory(got, workspace.dist(1))

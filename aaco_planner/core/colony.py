@@ -26,10 +26,8 @@ than the region, since visited cells are tabu.  Pheromone is read as at least
 
 from __future__ import annotations
 
-from contextlib import contextmanager
 from dataclasses import dataclass
 import math
-import threading
 from typing import Callable
 
 import numpy as np
@@ -42,10 +40,11 @@ from .jit import kernel, register_warm_up
 from .line_of_sight import kernel_array
 from .moves import path_length
 from .objective import cell_path_objective
+from .scratch import grown
 from .smoothing import smooth_paths
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
-__all__ = ['ColonyOutcome', 'ColonyRegion', 'ColonyScratch', 'ScratchPool', 'make_region',
+__all__ = ['ColonyOutcome', 'ColonyRegion', 'ColonyScratch', 'make_region',
            'make_region_from_field', 'padded_free', 'run_colony', 'TAU_FLOOR']
 
 #: Smallest pheromone value an ant sees on a move (numerical guard, ours).
@@ -475,9 +474,8 @@ class ColonyScratch:
     """
     The colony's largest per-plan arrays (pheromone, ant marks), kept for the next run.
 
-    On a large region these are hundreds of MB, and fresh memory costs its page
-    faults on every plan (0.2-0.5 s on 16 M cells); a :class:`ScratchPool`
-    lends one set to each plan running at a time.
+    On a large region these are hundreds of MB; a
+    :class:`~aaco_planner.core.scratch.ScratchPool` lends one set to each plan.
     """
 
     def __init__(self) -> None:
@@ -491,44 +489,17 @@ class ColonyScratch:
 
     def tau(self, size: int, value: float) -> NDArray[np.float32]:
         """Return ``size`` pheromone values, all ``value`` (grown when too small)."""
-        if self._tau.size < size:
-            self._tau = np.empty(size, dtype=np.float32)
+        self._tau = grown(self._tau, size, np.float32)
         out = self._tau[:size]
         out.fill(value)
         return out
 
     def stamp(self, size: int) -> NDArray[np.int32]:
         """Return ``size`` ant marks, all -1 (grown when too small)."""
-        if self._stamp.size < size:
-            self._stamp = np.empty(size, dtype=np.int32)
+        self._stamp = grown(self._stamp, size, np.int32)
         out = self._stamp[:size]
         out.fill(-1)
         return out
-
-
-class ScratchPool:
-    """Scratch sets for the colony runs of one planner, one per plan running at a time."""
-
-    def __init__(self) -> None:
-        self._free: list[ColonyScratch] = []
-        self._lock = threading.Lock()
-
-    @contextmanager
-    def borrow(self):
-        """Lend a scratch set for one run; it comes back when the run ends."""
-        with self._lock:
-            scratch = self._free.pop() if self._free else ColonyScratch()
-        try:
-            yield scratch
-        finally:
-            with self._lock:
-                self._free.append(scratch)
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes held by the sets not lent out."""
-        with self._lock:
-            return sum(s.nbytes for s in self._free)
 
 
 @dataclass(frozen=True, eq=False)

@@ -32,9 +32,10 @@ from .jit import kernel, register_warm_up
 from .line_of_sight import kernel_array
 from .moves import CONNECTIVITIES, KNIGHT_COSTS, KNIGHT_CROSSED, KNIGHT_OFFSETS, move_table
 from .moves import NEIGHBOUR_OFFSETS, SQRT2, SQRT5, STEP_COSTS
+from .scratch import grown
 from .stop import StopSignal
 
-__all__ = ['cost_to_go', 'descend']
+__all__ = ['cost_to_go', 'descend', 'FieldWorkspace']
 
 _NO_PATH, _GROW = 3, 4
 #: Values of the field kernel's cell array.
@@ -246,9 +247,9 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
 
 @kernel
 def _field_kernel(cells, cost, cost_weight, goal, stride, offsets, lengths, cross_a, cross_b,
-                  flag):
+                  flag, dist):
     """
-    Dijkstra from flat ``goal`` over the padded flat grid; return ``(status, dist)``.
+    Dijkstra from flat ``goal`` over the padded flat grid into ``dist``; return the status.
 
     ``cells`` (uint8) holds 0 for blocked, 1 for free cells the search may not
     use (outside the node mask; the corner rule still sees them as free), 2
@@ -259,9 +260,9 @@ def _field_kernel(cells, cost, cost_weight, goal, stride, offsets, lengths, cros
     The queue is a ring of linked lists of entries from one pool; popped
     entries are recycled, so the pool stays about the size of the frontier.
     """
-    n_cells = cells.size
     knight = offsets.size > 8
-    dist = np.full(n_cells, np.inf)
+    for k in range(cells.size):
+        dist[k] = np.inf
     # A step costs in [1, max_step); a cell settled from bucket k lands in
     # k + 1 ... k + 1 + int(max_step), so this many buckets never wrap onto live ones.
     max_step = lengths.max() * (1.0 + cost_weight)
@@ -284,7 +285,7 @@ def _field_kernel(cells, cost, cost_weight, goal, stride, offsets, lengths, cros
             status = _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b,
                                 flag, dist, head, entry_node, entry_next, state)
         if status != _GROW:
-            return np.int64(status), dist
+            return np.int64(status)
         used = state[2]
         capacity *= 2
         grown_node = np.empty(capacity, dtype=np.int32)
@@ -294,13 +295,45 @@ def _field_kernel(cells, cost, cost_weight, goal, stride, offsets, lengths, cros
         entry_node, entry_next = grown_node, grown_next
 
 
+class FieldWorkspace:
+    """
+    The field search's padded cell states and distances, kept for the next search.
+
+    The returned field is always a new array (a copy in the asked ``dtype``),
+    so a workspace may be reused at once; a
+    :class:`~aaco_planner.core.scratch.ScratchPool` lends one to each plan.
+    """
+
+    def __init__(self) -> None:
+        self._cells = np.zeros(0, dtype=np.uint8)
+        self._dist = np.zeros(0, dtype=np.float64)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held."""
+        return self._cells.nbytes + self._dist.nbytes
+
+    def cells(self, size: int) -> NDArray[np.uint8]:
+        """Return ``size`` cell states, all 0 (blocked)."""
+        self._cells = grown(self._cells, size, np.uint8)
+        out = self._cells[:size]
+        out.fill(0)
+        return out
+
+    def dist(self, size: int) -> NDArray[np.float64]:
+        """Return room for ``size`` distances (the search fills it)."""
+        self._dist = grown(self._dist, size, np.float64)
+        return self._dist[:size]
+
+
 def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
                stop: StopSignal | None = None,
                cell_cost: NDArray[np.floating] | None = None,
                cost_weight: float = 0.0,
                node_mask: NDArray[np.bool_] | None = None,
                connectivity: int = 8,
-               dtype: DTypeLike = np.float64) -> NDArray[np.floating]:
+               dtype: DTypeLike = np.float64,
+               workspace: FieldWorkspace | None = None) -> NDArray[np.floating]:
     """
     Return the exact cost of the cheapest 8- (or 16-) connected path from every cell to ``goal``.
 
@@ -329,6 +362,9 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
         8 moves, or 16 with the knight moves.
     dtype : numpy dtype
         Of the returned field (float32 halves a cached field's memory).
+    workspace : FieldWorkspace, optional
+        Arrays to search in, reused from an earlier search (their memory is
+        paged in already); fresh ones without it.
 
     Returns
     -------
@@ -373,7 +409,10 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
                           'the node mask')
     pad = 1 if connectivity == 8 else 2  # knight moves reach two cells out
     stride = width + 2 * pad
-    padded = np.zeros((height + 2 * pad, stride), dtype=np.uint8)
+    size = (height + 2 * pad) * stride
+    if workspace is None:
+        workspace = FieldWorkspace()
+    padded = workspace.cells(size).reshape(height + 2 * pad, stride)
     inner = padded[pad:pad + height, pad:pad + width]
     inner[...] = ~blocked   # _FREE
     inner += nodes          # _NODE where the search may go
@@ -382,9 +421,10 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
     if stop is not None:
         stop.poll()
     flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
-    status, dist = _field_kernel(padded.ravel(), cost, weight,
-                                 np.int64((row + pad) * stride + col + pad),
-                                 np.int64(stride), offsets, lengths, cross_a, cross_b, flag)
+    dist = workspace.dist(size)
+    status = _field_kernel(padded.ravel(), cost, weight,
+                           np.int64((row + pad) * stride + col + pad),
+                           np.int64(stride), offsets, lengths, cross_a, cross_b, flag, dist)
     _raise_stopped(int(status), 'the cost-to-go field')
     return dist.reshape(height + 2 * pad, stride)[pad:pad + height, pad:pad + width] \
         .astype(dtype)

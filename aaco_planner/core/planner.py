@@ -41,18 +41,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .astar import astar, path_length
-from .colony import (ColonyOutcome, make_region, make_region_from_field, padded_free,
-                     run_colony, ScratchPool)
+from .colony import (ColonyOutcome, ColonyScratch, make_region, make_region_from_field,
+                     padded_free, run_colony)
 from .config import PlannerConfig, PRESETS
 from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidMapError, NoPathError,
                      PlanningError,                      StartOccupiedError, StartOutsideMapError)
-from .field import cost_to_go, descend
+from .field import cost_to_go, descend, FieldWorkspace
 from .grid import GridMap
 from .heuristics import HEURISTIC_REGISTRY
 from .inflation import inflate_mask
 from .line_of_sight import segment_is_clear
 from .objective import cell_path_objective, path_clearance, path_objective
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
+from .scratch import ScratchPool
 from .smoothing import OptimalProgramme, path_is_clear, smooth_path, smooth_paths
 from .stop import StopSignal
 
@@ -375,8 +376,10 @@ class Planner:
         self.cache = ReplanCache(replan_cache_mb)
         # Plans may run on several threads at once; the cache is shared.
         self._cache_lock = threading.Lock()
-        #: The colony's big arrays, reused from plan to plan (one set per running plan).
-        self.scratch = ScratchPool()
+        # The field's and the colony's big arrays, reused from plan to plan (one set per
+        # running plan): fresh memory costs its page faults on every plan.
+        self._field_scratch = ScratchPool(FieldWorkspace)
+        self._colony_scratch = ScratchPool(ColonyScratch)
 
     def free_padded(self) -> NDArray[np.uint8]:
         """Return the padded free mask of the full-resolution grid (made once)."""
@@ -562,10 +565,11 @@ class Planner:
             if state is None:
                 # float32: half the memory, and what the cache keeps (cold and reused
                 # plans see the same field).
-                field = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop, node_mask=mask,
-                                   connectivity=config.astar_connectivity,
-                                   cell_cost=pgrid.cost, cost_weight=pgrid.cost_weight,
-                                   dtype=np.float32)
+                with self._field_scratch.borrow() as workspace:
+                    field = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop, node_mask=mask,
+                                       connectivity=config.astar_connectivity,
+                                       cell_cost=pgrid.cost, cost_weight=pgrid.cost_weight,
+                                       dtype=np.float32, workspace=workspace)
                 if cacheable:
                     state = _GoalState(field)
             else:
@@ -608,7 +612,7 @@ class Planner:
         rng = np.random.default_rng(None if config.seed < 0 else config.seed)
         warm = state is not None and config.warm_start
         initial_tau = state.dense_tau(region) if warm and guide.reused else None
-        with self.scratch.borrow() as scratch:
+        with self._colony_scratch.borrow() as scratch:
             outcome = run_colony(pgrid.blocked, pgrid.start, goal, config, rng,
                                  region=region, field=guide.field, guide_cells=guide.cells,
                                  stop=stop, initial_tau=initial_tau, keep_tau=warm,
