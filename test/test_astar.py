@@ -451,8 +451,9 @@ def test_every_kernel_is_compiled_by_warm_up():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stderr
-    # One A* and one field version; the descent for float64 and float32 fields.
-    assert out.stdout.split() == ['[1,', '1,', '2]']
+    # One A* and one field version; the descent for the planner's float32 fields (a
+    # float64 field compiles its own on first use).
+    assert out.stdout.split() == ['[1,', '1,', '1]']
 
 
 def test_move_model_tables():

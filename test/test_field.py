@@ -405,7 +405,8 @@ def test_warm_up_compiles_the_16_connected_field_and_descent():
         'blocked = np.zeros((30, 40), bool)',
         'blocked[5:25, 20] = True',
         'cost = np.full((30, 40), 0.5, np.float32)',
-        'for dtype in (np.float64, np.float32):',
+        # The planner's float32 fields (a float64 field compiles its descent on first use).
+        'for dtype in (np.float32,):',
         '    for kw in ({}, dict(cell_cost=cost, cost_weight=2.0)):',
         '        d = f.cost_to_go(blocked, (29, 39), connectivity=16, dtype=dtype, **kw)',
         '        f.descend(d, (0, 0), blocked=blocked, connectivity=16, **kw)',
@@ -417,8 +418,8 @@ def test_warm_up_compiles_the_16_connected_field_and_descent():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stderr
-    # One field version (8 and 16 share it), the descent for float64 and float32 fields.
-    assert out.stdout.split() == ['[1,', '2]']
+    # One field version (8 and 16 share it), one descent (float32 fields).
+    assert out.stdout.split() == ['[1,', '1]']
 
 
 @pytest.mark.skipif(not NAV2_WAREHOUSE.is_file(),

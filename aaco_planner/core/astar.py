@@ -205,7 +205,9 @@ def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
 def _grown(values, size):
     """Return a copy of ``values[:size]`` in an array twice as long."""
     grown = np.empty(2 * values.size, dtype=values.dtype)
-    grown[:size] = values[:size]
+    # A loop, not a slice assignment: much less machine code to compile (a cold start).
+    for k in range(size):
+        grown[k] = values[k]
     return grown
 
 

@@ -125,7 +125,8 @@ def _index_region_field(free, field, width, sr, sc, bound, region_of):
     # octile(S, cell) + D(cell) <= bound: a lower bound on any path through it.
     stride = width + 2
     height = field.size // width
-    region_of[:] = -1
+    for k in range(region_of.size):   # loops compile much faster than slice assignments
+        region_of[k] = -1
     diag = math.sqrt(2.0) - 2.0
     count = 0
     for r in range(height):
@@ -397,10 +398,11 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
                 while cap < need:
                     cap *= 2
                 grown = np.empty(cap, dtype=np.int32)
-                grown[:used] = out_cells[:used]
-                out_cells = grown
                 grown_s = np.empty(cap, dtype=np.int8)
-                grown_s[:used] = out_slots[:used]
+                for k in range(used):
+                    grown[k] = out_cells[k]
+                    grown_s[k] = out_slots[k]
+                out_cells = grown
                 out_slots = grown_s
             for s in range(n + 1):
                 out_cells[used + s] = path[s]

@@ -64,7 +64,8 @@ def _squared_edt(blocked):
                 g2[r, c] = r - last[c]
             else:
                 g2[r, c] = inf
-    last[:] = -1
+    for c in range(width):
+        last[c] = -1
     for r in range(height - 1, -1, -1):
         for c in range(width):
             if blocked[r, c]:

@@ -290,8 +290,9 @@ def _field_kernel(cells, cost, cost_weight, goal, stride, offsets, lengths, cros
         capacity *= 2
         grown_node = np.empty(capacity, dtype=np.int32)
         grown_next = np.empty(capacity, dtype=np.int32)
-        grown_node[:used] = entry_node[:used]
-        grown_next[:used] = entry_next[:used]
+        for k in range(used):   # loops compile much faster than slice assignments
+            grown_node[k] = entry_node[k]
+            grown_next[k] = entry_next[k]
         entry_node, entry_next = grown_node, grown_next
 
 
@@ -482,8 +483,9 @@ def _descend_kernel(field, blocked, cost, cost_weight, start_row, start_col,
             capacity *= 2
             grown_rows = np.empty(capacity, dtype=np.int64)
             grown_cols = np.empty(capacity, dtype=np.int64)
-            grown_rows[:n] = rows[:n]
-            grown_cols[:n] = cols[:n]
+            for k in range(n):
+                grown_rows[k] = rows[k]
+                grown_cols[k] = cols[k]
             rows, cols = grown_rows, grown_cols
         nr, nc = r + d_rows[best_m], c + d_cols[best_m]
         if rasterise and best_m >= 8:
@@ -616,13 +618,15 @@ def descend(field: NDArray[np.floating], start: tuple[int, int], *,
 
 @register_warm_up
 def _warm_up_field() -> None:
-    """Compile the field and descent kernels (float64 and float32 fields) on a 4x4 grid."""
+    """Compile the field and descent kernels on a 4x4 grid, for the planner's float32 fields."""
     blocked = np.zeros((4, 4), dtype=bool)
     blocked[1, 1] = True
     cost = np.full((4, 4), 0.25, dtype=np.float32)
-    # Both move sets run the same compiled versions; 16 is run too, to be sure of it.
+    # Both move sets run the same compiled versions; 16 is run too, to be sure of it.  A
+    # float64 field (cost_to_go's default, not the planner's) compiles its descent on first
+    # use: a second compiled walk would cost every cold start about a second.
     for connectivity in CONNECTIVITIES:
-        for dtype in (np.float64, np.float32):
+        for dtype in (np.float32,):
             field = cost_to_go(blocked, (3, 3), dtype=dtype, connectivity=connectivity)
             descend(field, (0, 0), blocked=blocked, connectivity=connectivity)
             field = cost_to_go(blocked, (3, 3), cell_cost=cost, cost_weight=1.0, dtype=dtype,

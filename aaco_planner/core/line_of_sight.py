@@ -25,6 +25,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .jit import kernel, register_warm_up
 
+# A typed constant: a bare False would be typed as a literal and compile the callee again.
+_FALSE = np.bool_(False)
 #: Smallest sample spacing of the sampled test [cells]; finer ones only cost time.
 MIN_SAMPLE_STEP = 0.01
 
@@ -180,7 +182,9 @@ def sampled_clear(blocked, r0, c0, r1, c1, step_cells):
 @kernel
 def segment_cost(cell_cost, r0, c0, r1, c1):
     """Return the integral of ``cell_cost`` along the segment [cost x cells]; see below."""
-    return segment_cost_within(cell_cost, cell_cost, False, r0, c0, r1, c1, np.inf)[0]
+    # The types of the smoothing's calls (a bool map, a typed bool): one compiled walk.
+    return segment_cost_within(cell_cost, np.zeros((1, 1), dtype=np.bool_), _FALSE, r0, c0,
+                               r1, c1, np.inf)[0]
 
 
 @kernel

@@ -92,6 +92,7 @@ _DONE, _CAPPED, _STOPPED = 0, 1, 2
 # literal and compile the callee once more.
 _ZERO = np.int64(0)
 _ONE = np.int64(1)
+_FALSE = np.bool_(False)
 
 
 # ---------------------------------------------------------------------------
@@ -262,7 +263,7 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
                 length = np.hypot(float(points[a, 0] - points[b, 0]),
                                   float(points[a, 1] - points[b, 1]))
                 work[0] += 1
-                cost = segment_cost_within(cell_cost, blocked, False, points[a, 0],
+                cost = segment_cost_within(cell_cost, blocked, _FALSE, points[a, 0],
                                            points[a, 1], points[b, 0], points[b, 1],
                                            (allowed - length) / cost_weight * (1.0 + 1e-9)
                                            + 1e-12)[0]
