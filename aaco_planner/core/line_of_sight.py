@@ -468,10 +468,10 @@ def segments_cost(cell_cost: NDArray[np.floating], starts: ArrayLike,
 
 @register_warm_up
 def _warm_up() -> None:
+    # What plans use.  segments_clear_sampled and touched_cells (API and tests only)
+    # compile on first use: warming them would add about a second to every cold start.
     blocked = np.zeros((3, 3), dtype=bool)
     cost = np.zeros((3, 3), dtype=np.float32)
     pairs = np.array([[0, 0], [2, 1]], dtype=np.int64)
     segments_clear(blocked, pairs[:1], pairs[1:])
-    segments_clear_sampled(blocked, pairs[:1], pairs[1:], 0.5)
     segments_cost(cost, pairs[:1], pairs[1:])
-    touched_cells((0, 0), (2, 1))
