@@ -533,3 +533,18 @@ def test_after_the_warm_up_a_plan_compiles_nothing():
                          text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
+
+
+def test_sampled_smoothing_keeps_collinear_waypoints_its_test_needs():
+    # Found by the slow property run: (8, 0) -> (2, 0) -> (1, 0) passes the sampled test
+    # at step 2, but the merged (8, 0) -> (1, 0) samples rows 8, 6, 4, 2 and 1 only, and
+    # its verdict differs: merging collinear waypoints is for the exact test alone.
+    from aaco_planner.core.line_of_sight import segments_clear_sampled
+    blocked = np.zeros((9, 8), dtype=bool)
+    blocked[5, 0] = blocked[5, 2] = blocked[4, 4] = blocked[3, 3:5] = True
+    grid = GridMap(blocked, 0.05)
+    config = PlannerConfig(smoothing='sampled', los_sample_step=2.0, shortcut='greedy',
+                           heuristic='goal', astar_connectivity=8, seed=1)
+    result = plan(grid, (8, 0), (1, 0), config)
+    way = result.waypoints_cells
+    assert segments_clear_sampled(blocked, way[:-1], way[1:], 2.0).all(), way.tolist()

@@ -730,7 +730,9 @@ class Planner:
             cancel_only.check('smoothing')
         times['smoothing'] = time.perf_counter() - t0
         _, raw, smoothed, source, iteration, fell = best
-        if config.smoothing != 'none':
+        if config.smoothing == 'exact':
+            # Not for the sampled test: a merged segment has other sample points, and a
+            # thin obstacle its two pieces' samples saw may fall between them.
             smoothed = _drop_collinear(smoothed)
         if state is not None:
             if pgrid.factor == 1 and guide.tail is None:
