@@ -14,7 +14,6 @@ subscriptions to ``inflated_map``, ``/diagnostics`` and ``/rosout``.
 from __future__ import annotations
 
 import array
-import fcntl
 import math
 import os
 from pathlib import Path
@@ -22,11 +21,14 @@ import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 
 import numpy as np
+
+# One domain lock for the tests and the demo (the other test modules import it from here).
+from aaco_planner.ros.domains import fresh_domain_id
+from aaco_planner.ros.domains import release_domain_id
 
 try:  # the reliability tests skip cleanly when rclpy is missing
     from diagnostic_msgs.msg import DiagnosticArray
@@ -46,70 +48,6 @@ except ImportError:  # pragma: no cover - depends on the environment
 
 REPO = Path(__file__).resolve().parents[1]
 DIAGNOSTIC_NAME = 'aaco_planner: plan'
-
-_domain_lock = threading.Lock()
-_owned_domains: list[int] = []
-_domain_files: list = []
-_domain_turn = [0]
-#: Domains held by a live Session: never handed out again until it closes.
-_leased_domains: set[int] = set()
-#: Domains one test process holds; its sessions take turns on them.
-DOMAINS_PER_PROCESS = 12
-_DOMAIN_RANGE = range(1, 201)  # Fast DDS port mapping allows domain ids up to 232
-_DOMAIN_DIR = Path(tempfile.gettempdir()) / 'aaco_planner_test_domains'
-
-
-def _reserve_domain() -> int | None:
-    """Lock a domain id no other test process holds (flock on a file per id), or None."""
-    _DOMAIN_DIR.mkdir(exist_ok=True)
-    start = (os.getpid() * 37) % len(_DOMAIN_RANGE)
-    for k in range(len(_DOMAIN_RANGE)):
-        domain = _DOMAIN_RANGE[(start + k) % len(_DOMAIN_RANGE)]
-        if domain in _owned_domains:
-            continue
-        handle = open(_DOMAIN_DIR / f'{domain}.lock', 'a')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        _domain_files.append(handle)  # held until this process exits
-        return domain
-    return None
-
-
-def fresh_domain_id(*, lease: bool = False) -> int:
-    """
-    Return a ROS_DOMAIN_ID that no other test process on this machine uses.
-
-    Each test process locks up to :data:`DOMAINS_PER_PROCESS` ids (a file lock
-    per id, released when the process ends, so concurrent test runs of several
-    people never share a domain) and hands them out in turn, so consecutive
-    sessions of one process get different domains too.  With ``lease`` the id
-    stays out of circulation until :func:`release_domain_id` (a long-lived
-    Session must not share its domain with a node started while it runs).
-    """
-    with _domain_lock:
-        domain = None
-        if len(_owned_domains) < DOMAINS_PER_PROCESS:
-            domain = _reserve_domain()
-            if domain is not None:
-                _owned_domains.append(domain)
-        if domain is None:
-            free = [d for d in _owned_domains if d not in _leased_domains]
-            if not free:
-                raise RuntimeError('no free ROS_DOMAIN_ID for the test')
-            _domain_turn[0] += 1
-            domain = free[_domain_turn[0] % len(free)]
-        if lease:
-            _leased_domains.add(domain)
-        return domain
-
-
-def release_domain_id(domain: int) -> None:
-    """Return a leased domain id to circulation."""
-    with _domain_lock:
-        _leased_domains.discard(domain)
 
 
 def ros_env(domain_id: int) -> dict[str, str]:
