@@ -275,8 +275,7 @@ def test_inputs_not_mutated():
 
 
 def test_a_reused_scratch_gives_the_same_run_and_lends_one_set_per_run():
-    from aaco_planner.core.colony import ColonyScratch
-    from aaco_planner.core.scratch import ScratchPool
+    from aaco_planner.core.scratch import Scratch, ScratchPool
     blocked, cells, _ = _connected_map(2)
     field = cost_to_go(blocked, (13, 13))
     region = make_region(blocked, np.isfinite(field))
@@ -288,15 +287,15 @@ def test_a_reused_scratch_gives_the_same_run_and_lends_one_set_per_run():
                           scratch=scratch)
 
     fresh = run(None)
-    scratch = ColonyScratch()
+    scratch = Scratch()
     for _ in range(2):  # the second run finds the first one's values in the arrays
         again = run(scratch)
         assert np.array_equal(again.history, fresh.history)
         assert np.array_equal(again.tau, fresh.tau)
         assert np.array_equal(again.pheromone, fresh.pheromone)
     # The kept pheromone is the caller's, not a view of the scratch a next run overwrites.
-    assert not np.shares_memory(again.tau, scratch.tau(1, 0.0))
-    pool = ScratchPool(ColonyScratch)
+    assert not np.shares_memory(again.tau, scratch.array('tau', 1, np.float32))
+    pool = ScratchPool()
     with pool.borrow() as a, pool.borrow() as b:
         assert a is not b
     with pool.borrow() as c:

@@ -464,13 +464,13 @@ def test_detour_of_every_8_connected_move_on_a_16_connected_field_is_not_negativ
 
 
 def test_a_reused_workspace_gives_the_same_field():
-    from aaco_planner.core.field import FieldWorkspace
+    from aaco_planner.core.scratch import Scratch
     rng = np.random.default_rng(4)
-    workspace = FieldWorkspace()
+    workspace = Scratch()
     for size, connectivity in ((30, 8), (50, 16), (20, 16)):  # shrinking reuses the bigger one
         blocked = rng.random((size, size)) < 0.2
         blocked[0, 0] = False
         want = cost_to_go(blocked, (0, 0), connectivity=connectivity)
         got = cost_to_go(blocked, (0, 0), connectivity=connectivity, workspace=workspace)
         assert np.array_equal(got, want)
-        assert not np.shares_memory(got, workspace.dist(1))
+        assert not np.shares_memory(got, workspace.array('field_dist', 1, np.float64))

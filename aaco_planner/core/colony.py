@@ -40,11 +40,11 @@ from .jit import kernel, register_warm_up
 from .line_of_sight import kernel_array
 from .moves import path_length
 from .objective import cell_path_objective
-from .scratch import grown
+from .scratch import Scratch
 from .smoothing import smooth_paths
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
-__all__ = ['ColonyOutcome', 'ColonyRegion', 'ColonyScratch', 'make_region',
+__all__ = ['ColonyOutcome', 'ColonyRegion', 'make_region',
            'make_region_from_field', 'padded_free', 'run_colony', 'TAU_FLOOR']
 
 #: Smallest pheromone value an ant sees on a move (numerical guard, ours).
@@ -472,38 +472,6 @@ def _pheromone_map(tau, touched, untouched, cells, scale, out):
         out[cells[i]] = best
 
 
-class ColonyScratch:
-    """
-    The colony's largest per-plan arrays (pheromone, ant marks), kept for the next run.
-
-    On a large region these are hundreds of MB; a
-    :class:`~aaco_planner.core.scratch.ScratchPool` lends one set to each plan.
-    """
-
-    def __init__(self) -> None:
-        self._tau = np.zeros(0, dtype=np.float32)
-        self._stamp = np.zeros(0, dtype=np.int32)
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes held."""
-        return self._tau.nbytes + self._stamp.nbytes
-
-    def tau(self, size: int, value: float) -> NDArray[np.float32]:
-        """Return ``size`` pheromone values, all ``value`` (grown when too small)."""
-        self._tau = grown(self._tau, size, np.float32)
-        out = self._tau[:size]
-        out.fill(value)
-        return out
-
-    def stamp(self, size: int) -> NDArray[np.int32]:
-        """Return ``size`` ant marks, all -1 (grown when too small)."""
-        self._stamp = grown(self._stamp, size, np.int32)
-        out = self._stamp[:size]
-        out.fill(-1)
-        return out
-
-
 @dataclass(frozen=True, eq=False)
 class ColonyOutcome:
     """
@@ -572,7 +540,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                cell_cost: NDArray[np.floating] | None = None,
                resolution_m: float = 1.0, per_iteration: int = 1,
                pheromone_map: bool = True,
-               scratch: ColonyScratch | None = None) -> ColonyOutcome:
+               scratch: Scratch | None = None) -> ColonyOutcome:
     """
     Run the colony from ``start`` to ``goal`` (``(row, col)`` cells of the region).
 
@@ -611,7 +579,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     pheromone_map : bool
         Make :attr:`ColonyOutcome.pheromone` (a full-map array: 0.1-0.3 s on
         16 M cells); None without it.
-    scratch : ColonyScratch, optional
+    scratch : Scratch, optional
         Arrays to reuse for the pheromone and the ant marks (their memory
         is already paged in); fresh ones without it.
     cell_cost : ndarray of float, shape (H, W), optional
@@ -667,7 +635,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         tau = (np.float32(config.tau_base) + initial_tau * np.float32(spread)).astype(
             np.float32)
     elif scratch is not None:
-        tau = scratch.tau(n_region * 8, config.tau_base)
+        tau = scratch.array('tau', n_region * 8, np.float32, config.tau_base)
     else:
         tau = np.full(n_region * 8, config.tau_base, dtype=np.float32)
     # The value every move keeps until a deposit or the seeding reaches its cell.
@@ -683,7 +651,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                        _cells_to_moves(flat, width, _DR, _DC), np.float32(config.tau_astar),
                        warm)
     prune_k = config.pruning_k if config.pruning_k < 8 else 8
-    stamp = (scratch.stamp(n_region) if scratch is not None
+    stamp = (scratch.array('stamp', n_region, np.int32, -1) if scratch is not None
              else np.full(n_region, -1, dtype=np.int32))
     stamp_base = 0
     score_smoothed = config.deposit_length == 'smoothed' and config.smoothing != 'none'

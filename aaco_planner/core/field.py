@@ -32,10 +32,10 @@ from .jit import kernel, register_warm_up
 from .line_of_sight import kernel_array
 from .moves import CONNECTIVITIES, KNIGHT_COSTS, KNIGHT_CROSSED, KNIGHT_OFFSETS, move_table
 from .moves import NEIGHBOUR_OFFSETS, SQRT2, SQRT5, STEP_COSTS
-from .scratch import grown
+from .scratch import Scratch
 from .stop import StopSignal
 
-__all__ = ['cost_to_go', 'descend', 'FieldWorkspace']
+__all__ = ['cost_to_go', 'descend']
 
 _NO_PATH, _GROW = 3, 4
 #: Values of the field kernel's cell array.
@@ -296,37 +296,6 @@ def _field_kernel(cells, cost, cost_weight, goal, stride, offsets, lengths, cros
         entry_node, entry_next = grown_node, grown_next
 
 
-class FieldWorkspace:
-    """
-    The field search's padded cell states and distances, kept for the next search.
-
-    The returned field is always a new array (a copy in the asked ``dtype``),
-    so a workspace may be reused at once; a
-    :class:`~aaco_planner.core.scratch.ScratchPool` lends one to each plan.
-    """
-
-    def __init__(self) -> None:
-        self._cells = np.zeros(0, dtype=np.uint8)
-        self._dist = np.zeros(0, dtype=np.float64)
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes held."""
-        return self._cells.nbytes + self._dist.nbytes
-
-    def cells(self, size: int) -> NDArray[np.uint8]:
-        """Return ``size`` cell states, all 0 (blocked)."""
-        self._cells = grown(self._cells, size, np.uint8)
-        out = self._cells[:size]
-        out.fill(0)
-        return out
-
-    def dist(self, size: int) -> NDArray[np.float64]:
-        """Return room for ``size`` distances (the search fills it)."""
-        self._dist = grown(self._dist, size, np.float64)
-        return self._dist[:size]
-
-
 def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
                stop: StopSignal | None = None,
                cell_cost: NDArray[np.floating] | None = None,
@@ -334,7 +303,7 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
                node_mask: NDArray[np.bool_] | None = None,
                connectivity: int = 8,
                dtype: DTypeLike = np.float64,
-               workspace: FieldWorkspace | None = None) -> NDArray[np.floating]:
+               workspace: Scratch | None = None) -> NDArray[np.floating]:
     """
     Return the exact cost of the cheapest 8- (or 16-) connected path from every cell to ``goal``.
 
@@ -363,9 +332,10 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
         8 moves, or 16 with the knight moves.
     dtype : numpy dtype
         Of the returned field (float32 halves a cached field's memory).
-    workspace : FieldWorkspace, optional
+    workspace : Scratch, optional
         Arrays to search in, reused from an earlier search (their memory is
-        paged in already); fresh ones without it.
+        paged in already); fresh ones without it.  The returned field is
+        always a new array, so the workspace may be reused at once.
 
     Returns
     -------
@@ -412,8 +382,8 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
     stride = width + 2 * pad
     size = (height + 2 * pad) * stride
     if workspace is None:
-        workspace = FieldWorkspace()
-    padded = workspace.cells(size).reshape(height + 2 * pad, stride)
+        workspace = Scratch()
+    padded = workspace.array('field_cells', size, np.uint8, 0).reshape(height + 2 * pad, stride)
     inner = padded[pad:pad + height, pad:pad + width]
     inner[...] = ~blocked   # _FREE
     inner += nodes          # _NODE where the search may go
@@ -422,7 +392,7 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
     if stop is not None:
         stop.poll()
     flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
-    dist = workspace.dist(size)
+    dist = workspace.array('field_dist', size, np.float64)  # the search fills it
     status = _field_kernel(padded.ravel(), cost, weight,
                            np.int64((row + pad) * stride + col + pad),
                            np.int64(stride), offsets, lengths, cross_a, cross_b, flag, dist)

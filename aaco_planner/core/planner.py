@@ -41,12 +41,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .astar import astar, path_length
-from .colony import (ColonyOutcome, ColonyScratch, make_region, make_region_from_field,
-                     padded_free, run_colony)
+from .colony import (ColonyOutcome, make_region, make_region_from_field, padded_free,
+                     run_colony)
 from .config import PlannerConfig, PRESETS
 from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidMapError, NoPathError,
                      PlanningError,                      StartOccupiedError, StartOutsideMapError)
-from .field import cost_to_go, descend, FieldWorkspace
+from .field import cost_to_go, descend
 from .grid import GridMap
 from .heuristics import HEURISTIC_REGISTRY
 from .inflation import inflate_mask
@@ -378,8 +378,7 @@ class Planner:
         self._cache_lock = threading.Lock()
         # The field's and the colony's big arrays, reused from plan to plan (one set per
         # running plan): fresh memory costs its page faults on every plan.
-        self._field_scratch = ScratchPool(FieldWorkspace)
-        self._colony_scratch = ScratchPool(ColonyScratch)
+        self._scratch = ScratchPool()
 
     def free_padded(self) -> NDArray[np.uint8]:
         """Return the padded free mask of the full-resolution grid (made once)."""
@@ -565,7 +564,7 @@ class Planner:
             if state is None:
                 # float32: half the memory, and what the cache keeps (cold and reused
                 # plans see the same field).
-                with self._field_scratch.borrow() as workspace:
+                with self._scratch.borrow() as workspace:
                     field = cost_to_go(pgrid.blocked, pgrid.goal, stop=stop, node_mask=mask,
                                        connectivity=config.astar_connectivity,
                                        cell_cost=pgrid.cost, cost_weight=pgrid.cost_weight,
@@ -612,7 +611,7 @@ class Planner:
         rng = np.random.default_rng(None if config.seed < 0 else config.seed)
         warm = state is not None and config.warm_start
         initial_tau = state.dense_tau(region) if warm and guide.reused else None
-        with self._colony_scratch.borrow() as scratch:
+        with self._scratch.borrow() as scratch:
             outcome = run_colony(pgrid.blocked, pgrid.start, goal, config, rng,
                                  region=region, field=guide.field, guide_cells=guide.cells,
                                  stop=stop, initial_tau=initial_tau, keep_tau=warm,
