@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from .errors import NoPathError, PlanningCancelledError, PlanningTimeoutError
 from .jit import kernel, register_warm_up
 from .moves import CONNECTIVITIES, KNIGHT_OFFSETS, move_table, NEIGHBOUR_OFFSETS, path_length
-from .moves import SQRT2, SQRT5, STEP_COSTS
+from .moves import SQRT2, SQRT5, STEP_COSTS, weighted_step
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
 __all__ = ['astar', 'path_length', 'CONNECTIVITIES', 'NEIGHBOUR_OFFSETS', 'STEP_COSTS']
@@ -170,7 +170,7 @@ def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
                 continue
             step = lengths[m]
             if weighted:
-                step *= 1.0 + cost_weight * 0.5 * (cost_cur + cost[nxt])
+                step = weighted_step(step, cost_weight, cost_cur, cost[nxt])
             g_new = g_cur + step
             if g_new < g[nxt]:
                 g[nxt] = g_new

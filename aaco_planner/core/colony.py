@@ -38,7 +38,7 @@ from .errors import PlanningCancelledError
 from .heuristics import HEURISTIC_REGISTRY
 from .jit import kernel, register_warm_up
 from .line_of_sight import kernel_array
-from .moves import path_length
+from .moves import path_length, weighted_step
 from .objective import cell_path_objective
 from .scratch import Scratch
 from .smoothing import smooth_paths
@@ -308,8 +308,7 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
                         continue
                     if weighted:
                         c_nb = cost[(nr - 1) * width + (ncol - 1)]
-                        detour = (step[m] * (1.0 + cost_weight * 0.5 * (c_cur + c_nb))
-                                  + d_nb - d_cur)
+                        detour = weighted_step(step[m], cost_weight, c_cur, c_nb) + d_nb - d_cur
                     else:
                         detour = step[m] + d_nb - d_cur
                     if detour < 0.0:
@@ -382,7 +381,7 @@ def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_cod
                 d_cur = field[(r - 1) * width + (c - 1)]
             if weighted:
                 c_nb = cost[(r - 1) * width + (c - 1)]
-                length += step[m] * (1.0 + cost_weight * 0.5 * (c_cur + c_nb))
+                length += weighted_step(step[m], cost_weight, c_cur, c_nb)
                 c_cur = c_nb
             else:
                 length += step[m]

@@ -31,7 +31,7 @@ from .errors import NoPathError
 from .jit import kernel, register_warm_up
 from .line_of_sight import kernel_array
 from .moves import CONNECTIVITIES, KNIGHT_COSTS, KNIGHT_CROSSED, KNIGHT_OFFSETS, move_table
-from .moves import NEIGHBOUR_OFFSETS, SQRT2, SQRT5, STEP_COSTS
+from .moves import NEIGHBOUR_OFFSETS, SQRT2, SQRT5, STEP_COSTS, weighted_step
 from .scratch import Scratch
 from .stop import StopSignal
 
@@ -94,7 +94,7 @@ def _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b, fla
                 continue
             step = lengths[m]
             if weighted:
-                step *= 1.0 + cost_weight * 0.5 * (cost_cur + cost[nxt])
+                step = weighted_step(step, cost_weight, cost_cur, cost[nxt])
             d_new = d_cur + step
             if d_new < dist[nxt]:
                 dist[nxt] = d_new
@@ -226,7 +226,7 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
             nxt = targets[i]
             step = lengths[i]
             if weighted:
-                step *= 1.0 + cost_weight * 0.5 * (cost_cur + cost[nxt])
+                step = weighted_step(step, cost_weight, cost_cur, cost[nxt])
             d_new = d_cur + step
             if d_new < dist[nxt]:
                 dist[nxt] = d_new
@@ -443,7 +443,7 @@ def _descend_kernel(field, blocked, cost, cost_weight, start_row, start_col,
                     continue  # a knight move over cells outside the field's node mask
             step = lengths[m]
             if weighted:
-                step *= 1.0 + cost_weight * 0.5 * (cost[r, c] + cost[nr, nc])
+                step = weighted_step(step, cost_weight, cost[r, c], cost[nr, nc])
             if step + there < best:
                 best = step + there
                 best_m = m

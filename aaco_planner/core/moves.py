@@ -10,9 +10,10 @@ move passes the exact line-of-sight test.
 
 With a cost layer ``cost`` (a float per cell in [0, 1)) and a weight
 ``cost_weight >= 0``, a move from ``a`` to ``b`` of length ``L`` costs
-``L * (1 + cost_weight * (cost[a] + cost[b]) / 2)``: symmetric, so a field
-computed from the goal equals the cost of going forward, and never below
-``L``, so the octile heuristic stays admissible.
+``L * (1 + cost_weight * (cost[a] + cost[b]) / 2)`` (:func:`weighted_step`, the
+one definition every search and the ants use): symmetric, so a field computed
+from the goal equals the cost of going forward, and never below ``L``, so the
+octile heuristic stays admissible.
 
 :func:`move_table` turns the moves into flat-index offsets on a padded grid
 for the compiled kernels.
@@ -25,9 +26,11 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from .jit import kernel
+
 __all__ = ['CONNECTIVITIES', 'NEIGHBOUR_OFFSETS', 'STEP_COSTS', 'KNIGHT_OFFSETS',
            'KNIGHT_COSTS', 'KNIGHT_CROSSED', 'SQRT2', 'SQRT5', 'path_length',
-           'move_table']
+           'move_table', 'weighted_step']
 
 SQRT2 = math.sqrt(2.0)
 SQRT5 = math.sqrt(5.0)
@@ -123,3 +126,9 @@ def move_table(connectivity: int, stride: int) -> tuple[NDArray[np.int64], NDArr
             cross_b.append(br * stride + bc)
     return (np.array(offsets, dtype=np.int64), np.array(lengths, dtype=np.float64),
             np.array(cross_a, dtype=np.int64), np.array(cross_b, dtype=np.int64))
+
+
+@kernel
+def weighted_step(length, cost_weight, cost_a, cost_b):
+    """Return the cost of a move of ``length`` between cells of costs ``cost_a`` and ``cost_b``."""
+    return length * (1.0 + cost_weight * 0.5 * (cost_a + cost_b))
