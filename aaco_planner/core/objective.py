@@ -62,6 +62,18 @@ class Objective(NamedTuple):
 
 
 @kernel
+def _grid_lines(x0, dx):
+    """Return ``(count, first, step)``: the grid lines a move of ``dx`` from ``x0`` crosses."""
+    if dx > 0.0:
+        first = math.floor(x0) + 1.0
+        return int(math.ceil(x0 + dx) - first), first, 1.0
+    if dx < 0.0:
+        first = math.ceil(x0) - 1.0
+        return int(first - math.floor(x0 + dx)), first, -1.0
+    return 0, 0.0, 0.0
+
+
+@kernel
 def _cost_integral(u, v, cost):
     """
     Integrate ``cost`` exactly along the polyline of cell coordinates ``(u, v)`` [cells].
@@ -83,28 +95,8 @@ def _cost_integral(u, v, cost):
         if length == 0.0:
             continue
         # Next grid line crossed in x and in y, as a fraction t of the segment.
-        nx = 0
-        gx = 0.0
-        sx = 0.0
-        if du > 0.0:
-            gx = math.floor(u0) + 1.0
-            sx = 1.0
-            nx = int(math.ceil(u0 + du) - gx)
-        elif du < 0.0:
-            gx = math.ceil(u0) - 1.0
-            sx = -1.0
-            nx = int(gx - math.floor(u0 + du))
-        ny = 0
-        gy = 0.0
-        sy = 0.0
-        if dv > 0.0:
-            gy = math.floor(v0) + 1.0
-            sy = 1.0
-            ny = int(math.ceil(v0 + dv) - gy)
-        elif dv < 0.0:
-            gy = math.ceil(v0) - 1.0
-            sy = -1.0
-            ny = int(gy - math.floor(v0 + dv))
+        nx, gx, sx = _grid_lines(u0, du)
+        ny, gy, sy = _grid_lines(v0, dv)
         tx = (gx - u0) / du if nx > 0 else 2.0
         ty = (gy - v0) / dv if ny > 0 else 2.0
         t_prev = 0.0
