@@ -180,14 +180,6 @@ def sampled_clear(blocked, r0, c0, r1, c1, step_cells):
 
 
 @kernel
-def segment_cost(cell_cost, r0, c0, r1, c1):
-    """Return the integral of ``cell_cost`` along the segment [cost x cells]; see below."""
-    # The types of the smoothing's calls (a bool map, a typed bool): one compiled walk.
-    return segment_cost_within(cell_cost, np.zeros((1, 1), dtype=np.bool_), _FALSE, r0, c0,
-                               r1, c1, np.inf)[0]
-
-
-@kernel
 def segment_cost_within(cell_cost, blocked, check_blocked, r0, c0, r1, c1, limit):
     """
     Return ``(integral, row, col)``: the integral of ``cell_cost`` along the segment.
@@ -268,8 +260,11 @@ def _batch_sampled(blocked, starts, ends, step_cells, out):
 
 @kernel
 def _batch_cost(cell_cost, starts, ends, out):
+    # The types of the smoothing's calls (a bool map, a typed bool): one compiled walk.
+    unused = np.zeros((1, 1), dtype=np.bool_)
     for k in range(starts.shape[0]):
-        out[k] = segment_cost(cell_cost, starts[k, 0], starts[k, 1], ends[k, 0], ends[k, 1])
+        out[k] = segment_cost_within(cell_cost, unused, _FALSE, starts[k, 0], starts[k, 1],
+                                     ends[k, 0], ends[k, 1], np.inf)[0]
 
 
 @kernel

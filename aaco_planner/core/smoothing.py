@@ -53,8 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .jit import kernel, register_warm_up
 from .line_of_sight import (check_sample_step, coarse_blocker, exact_blocker, kernel_array,
-                            blocked_square, sampled_clear, segment_cost, segment_cost_within,
-                            segments_clear,
+                            blocked_square, sampled_clear, segment_cost_within, segments_clear,
                             touches)
 
 __all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OptimalProgramme',
@@ -185,13 +184,14 @@ def _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj, r0, c0, r1
 
 
 @kernel
-def _weight(cell_cost, cost_weight, use_cost, work, r0, c0, r1, c1):
+def _weight(blocked, cell_cost, cost_weight, use_cost, work, r0, c0, r1, c1):
     """Return a segment's weight: its length, plus ``cost_weight`` times its cost integral."""
     length = np.hypot(float(r0 - r1), float(c0 - c1))
     if not use_cost:
         return length
     work[0] += 1
-    return length + cost_weight * segment_cost(cell_cost, r0, c0, r1, c1)
+    return length + cost_weight * segment_cost_within(cell_cost, blocked, _FALSE, r0, c0, r1,
+                                                      c1, np.inf)[0]
 
 
 @kernel
@@ -216,8 +216,9 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
     if use_cost:
         for k in range(1, n):
             a = lo + k - 1
-            raw[k] = raw[k - 1] + _weight(cell_cost, cost_weight, use_cost, work, points[a, 0],
-                                          points[a, 1], points[a + 1, 0], points[a + 1, 1])
+            raw[k] = raw[k - 1] + _weight(blocked, cell_cost, cost_weight, use_cost, work,
+                                          points[a, 0], points[a, 1], points[a + 1, 0],
+                                          points[a + 1, 1])
     keep[lo] = True
     i = 0
     while i < n - 1:
@@ -407,7 +408,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
         b = lo + j
         rb, cb = points[b, 0], points[b, 1]
         # The step from j - 1 is always allowed: an upper bound for the rest.
-        incumbent = best[j - 1] + _weight(cell_cost, cost_weight, use_cost, work,
+        incumbent = best[j - 1] + _weight(blocked, cell_cost, cost_weight, use_cost, work,
                                           points[b - 1, 0], points[b - 1, 1], rb, cb)
         chosen = j - 1
         size = 0
