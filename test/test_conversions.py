@@ -21,6 +21,7 @@ from aaco_planner.ros.conversions import occupancy_grid_from_grid  # noqa: E402
 from aaco_planner.ros.conversions import path_from_waypoints  # noqa: E402
 from aaco_planner.ros.conversions import pheromone_grid  # noqa: E402
 from aaco_planner.ros.conversions import quaternion_from_yaw  # noqa: E402
+from aaco_planner.ros.conversions import same_occupancy_grid  # noqa: E402
 from aaco_planner.ros.conversions import waypoints_of_path  # noqa: E402
 from aaco_planner.ros.conversions import yaw_from_quaternion  # noqa: E402
 
@@ -121,6 +122,21 @@ def test_float32_resolution_reads_as_the_decimal_the_author_wrote(resolution):
     assert sent != resolution or resolution in (0.025, 1.0)
     grid = grid_from_occupancy_grid(_map(VALUES, resolution=sent))
     assert grid.resolution_m == resolution
+
+
+def test_same_map_ignores_the_stamp_and_sees_any_other_difference():
+    same = _map(VALUES)
+    same.header.stamp.sec = 42
+    assert same_occupancy_grid(_map(VALUES), same)
+    one_cell = VALUES.copy()
+    one_cell[2, 1] = 1
+    others = [_map(one_cell), _map(VALUES, resolution=0.25), _map(VALUES, origin=(1.0, -1.5)),
+              _map(VALUES, quaternion=(0.0, 0.0, 1.0, 0.0)), _map(VALUES.reshape(4, 3))]
+    renamed = _map(VALUES)
+    renamed.header.frame_id = 'odom'
+    for other in others + [renamed]:
+        assert not same_occupancy_grid(_map(VALUES), other)
+        assert not same_occupancy_grid(other, _map(VALUES))
 
 
 def test_grid_to_message_round_trip():

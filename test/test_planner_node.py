@@ -249,7 +249,8 @@ def test_valid_set_changes_the_next_plan(session, params):
         assert result.successful, result.reason
         _, diag = session.ros.make_plan(pose(*FREE_A), pose(*FREE_B))
         assert diag['algorithm'] == 'astar' and diag['iterations_run'] == '0'
-        assert diag['source'] == 'astar'
+        # No colony; the last plan to this goal (kept: the map did not change) may still win.
+        assert diag['source'] in ('astar', 'last_plan')
 
         count = session.ros.count('inflated')
         (result,) = _set(params, robot_radius=0.35)

@@ -159,6 +159,25 @@ def test_unknown_cells_are_not_bad_values(session):
     _straight_plan_on_old_map(session)
 
 
+def test_unchanged_map_is_republished_without_rebuilding(session):
+    """A map sent again unchanged (a new stamp) keeps the grid; one changed cell rebuilds it."""
+    open_map = np.zeros((SIZE, SIZE), dtype=np.int8)
+    session.good_inflated = session.ros.publish_and_wait_inflated(occupancy_msg(open_map, RES))
+    mark = session.log_mark()
+    again = session.ros.publish_and_wait_inflated(occupancy_msg(open_map, RES))
+    assert session.node.wait_for_log('received an unchanged map', 10.0, after=mark)
+    assert 'received map' not in session.node.log()[mark:]
+    np.testing.assert_array_equal(blocked_of(again), blocked_of(session.good_inflated))
+    changed = open_map.copy()
+    changed[5, 5] = 100
+    mark = session.log_mark()
+    inflated = session.ros.publish_and_wait_inflated(occupancy_msg(changed, RES))
+    assert session.node.wait_for_log('received map', 10.0, after=mark)
+    assert blocked_of(inflated)[5, 5] and not blocked_of(session.good_inflated)[5, 5]
+    session.good_inflated = session.ros.publish_and_wait_inflated(occupancy_msg(open_map, RES))
+    _straight_plan_on_old_map(session)
+
+
 def test_valid_map_after_bad_ones_replaces_the_map(session):
     """The node is not stuck after refusals: a good new map is taken and planned on."""
     _send_bad(session, occupancy_msg(walled(), -1.0), 'resolution')

@@ -113,6 +113,22 @@ def occupancy_data_view(msg: OccupancyGrid) -> NDArray[np.integer]:
     return view
 
 
+def same_occupancy_grid(a: OccupancyGrid, b: OccupancyGrid) -> bool:
+    """
+    Return whether two maps have the same frame, geometry and cell values.
+
+    The stamps are not compared: a map server or a costmap republishing an
+    unchanged map sends equal maps with new stamps.
+    """
+    if a.header.frame_id != b.header.frame_id or a.info.width != b.info.width \
+            or a.info.height != b.info.height or a.info.resolution != b.info.resolution:
+        return False
+    if a.info.origin != b.info.origin:
+        return False
+    values_a, values_b = occupancy_data_view(a), occupancy_data_view(b)
+    return values_a.shape == values_b.shape and bool(np.array_equal(values_a, values_b))
+
+
 def _float32_decimal(value: float) -> float:
     """
     Return the shortest decimal that a float32 field's value stands for.

@@ -143,6 +143,7 @@ from aaco_planner.ros.conversions import occupancy_grid_from_grid
 from aaco_planner.ros.conversions import path_from_waypoints
 from aaco_planner.ros.conversions import pheromone_grid
 from aaco_planner.ros.conversions import pose_xy
+from aaco_planner.ros.conversions import same_occupancy_grid
 from aaco_planner.ros.conversions import spacing_for_pose_cap
 from aaco_planner.ros.conversions import yaw_from_quaternion
 from aaco_planner.ros.parameters import declarations
@@ -282,6 +283,8 @@ class _MapState:
     free_cells: int
     #: Plans on ``inflated``; keeps the per-goal replan cache of this map.
     planner: Planner
+    #: ``inflated`` as a message, converted once; each publication sets its stamp.
+    inflated_msg: OccupancyGrid
 
 
 @dataclass(eq=False)
@@ -336,6 +339,8 @@ class AacoPlannerNode(Node):
         self._map_lock = threading.Lock()
         self._pose_lock = threading.Lock()
         self._map_state: _MapState | None = None
+        #: The map state whose first unchanged copy was logged (one line per map, not per copy).
+        self._unchanged_map_logged: _MapState | None = None
         self._start_pose: PoseStamped | None = None
         self._rebuild_timer = None
         # The request queue, its workers and their counters.
@@ -561,6 +566,7 @@ class AacoPlannerNode(Node):
                                  settings.cost_scaling_factor)
         return _MapState(msg=msg, frame_id=msg.header.frame_id, original=original,
                          inflated=inflated, key=settings.map_key(),
+                         inflated_msg=occupancy_grid_from_grid(inflated, msg.header.frame_id),
                          free_cells=_free_cells(inflated),
                          planner=Planner(inflated, settings.replan_cache_mb,
                                          raw_grid=original))
@@ -572,12 +578,27 @@ class AacoPlannerNode(Node):
             f'in frame {state.frame_id!r}: {100.0 * state.original.blocked.mean():.1f} % '
             f'blocked, {100.0 * grid.blocked.mean():.1f} % after inflation by '
             f'{state.key[0]:g} m ({elapsed_s:.2f} s)')
-        self._inflated_pub.publish(
-            occupancy_grid_from_grid(grid, state.frame_id, self.get_clock().now().to_msg()))
+        self._republish_inflated(state)
+
+    def _republish_inflated(self, state: _MapState) -> None:
+        state.inflated_msg.header.stamp = self.get_clock().now().to_msg()
+        self._inflated_pub.publish(state.inflated_msg)
 
     def _on_map(self, msg: OccupancyGrid) -> None:
         settings = self._settings
         started = time.perf_counter()
+        with self._map_lock:
+            current = self._map_state
+        if current is not None and current.key == settings.map_key() \
+                and same_occupancy_grid(current.msg, msg):
+            # A republished, unchanged map (a map server or costmap at a fixed rate): the
+            # prepared grid and its replan cache stay valid.
+            if self._unchanged_map_logged is not current:
+                self._unchanged_map_logged = current
+                self.get_logger().info('received an unchanged map: keeping the prepared grid '
+                                       '(further unchanged copies are not logged)')
+            self._republish_inflated(current)
+            return
         try:
             state = self._build_map_state(msg, settings)
         except (InvalidMapError, MemoryBudgetError, ValueError, MemoryError) as exc:
