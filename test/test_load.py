@@ -82,12 +82,16 @@ def _client_main(argv: list[str]) -> int:
             if future.done():
                 plan = future.result().plan
                 poses = [(p.pose.position.x, p.pose.position.y) for p in plan.poses]
-                records.append({'latency_s': latency, 'answered': True, 'poses': poses})
+                records.append({'latency_s': latency, 'answered': True, 'poses': poses,
+                                'sent_s': sent})
             else:
                 client.remove_pending_request(future)
-                records.append({'latency_s': latency, 'answered': False, 'poses': []})
+                records.append({'latency_s': latency, 'answered': False, 'poses': [],
+                                'sent_s': sent})
     finally:
-        Path(options.out).write_text(json.dumps(records))
+        cpu = os.times()
+        Path(options.out).write_text(json.dumps(
+            {'records': records, 'cpu_s': cpu.user + cpu.system}))
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
@@ -140,6 +144,13 @@ def _clear(poses, grid) -> bool:
     return path_is_clear_on(path, occupancy_grid_from_grid(grid, 'map'))
 
 
+def _cpu_s(pid: int) -> float:
+    """Return the user + system CPU time a live process has used [s]."""
+    with open(f'/proc/{pid}/stat', encoding='ascii') as handle:
+        fields = handle.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def _run(tmp_path: Path, msg, grid, workers: int) -> dict:
     """One load run with ``workers`` planning workers; return its report."""
     tmp_path.mkdir(parents=True, exist_ok=True)
@@ -171,6 +182,8 @@ def _run(tmp_path: Path, msg, grid, workers: int) -> dict:
         assert ros.wait_until(lambda: ros.count('inflated') > 0, 30.0), node.log()
         sampler.start()
         started = time.monotonic()
+        cpu_before = {'node': _cpu_s(node.pid), 'map_publisher': _cpu_s(publisher.pid),
+                      'test': sum(os.times()[:2])}
         for index in range(CLIENTS):
             pairs_file = tmp_path / f'pairs{index}.json'
             pairs_file.write_text(json.dumps(pairs[index]))
@@ -188,6 +201,9 @@ def _run(tmp_path: Path, msg, grid, workers: int) -> dict:
         stop.set()
         sampler.join(timeout=5.0)
         final_rss = vm_kib(node.pid, 'VmRSS')
+        cpu_used = {'node': _cpu_s(node.pid) - cpu_before['node'],
+                    'map_publisher': _cpu_s(publisher.pid) - cpu_before['map_publisher'],
+                    'test': sum(os.times()[:2]) - cpu_before['test']}
         inflated_count = ros.count('inflated')
         assert node.alive()
     finally:
@@ -204,8 +220,9 @@ def _run(tmp_path: Path, msg, grid, workers: int) -> dict:
     log = node.log()
     planned = log.count('make_plan: plan found') + log.count('make_plan: planning time ran') \
         + log.count('make_plan: no plan')
-    records = [r for i in range(CLIENTS)
-               for r in json.loads((tmp_path / f'out{i}.json').read_text())]
+    outputs = [json.loads((tmp_path / f'out{i}.json').read_text()) for i in range(CLIENTS)]
+    records = [r for out in outputs for r in out['records']]
+    cpu_used['clients'] = sum(out['cpu_s'] for out in outputs)
     assert len(records) == CLIENTS * REQUESTS
     assert all(r['answered'] for r in records)
     # Every answer came from this node (a foreign server in the domain would answer too).
@@ -219,6 +236,10 @@ def _run(tmp_path: Path, msg, grid, workers: int) -> dict:
     assert len(with_path) >= 0.9 * len(records)  # the rest: pairs in closed-off rooms
     assert all(_clear(r['poses'], grid) for r, _ in with_path)
     latencies = np.array([r['latency_s'] for r in records])
+    # Throughput over the serving window, first request sent to last answer (CLOCK_MONOTONIC
+    # is shared by all processes): the clients' start-up is not the node's work.
+    serving_s = max(r['sent_s'] + r['latency_s'] for r in records) \
+        - min(r['sent_s'] for r in records)
     # RSS moves with each plan's temporary arrays: compare medians of two windows, the
     # warm-up one (10 % .. 20 % of the requests answered) and the last 10 %.
     total = len(records)
@@ -230,13 +251,17 @@ def _run(tmp_path: Path, msg, grid, workers: int) -> dict:
     return {
         'workers': workers, 'clients': CLIENTS, 'requests_per_client': REQUESTS,
         'answered': len(records), 'with_path': len(with_path), 'wall_s': round(wall_s, 1),
-        'throughput_per_s': round(len(records) / wall_s, 2),
+        'serving_s': round(serving_s, 1),
+        'throughput_per_s': round(len(records) / serving_s, 2),
         'latency_s': {name: round(float(np.percentile(latencies, q)), 3) for name, q in
                       (('p50', 50), ('p90', 90), ('p99', 99), ('max', 100))},
         'rss_warm_median_mib': round(warm / 1024, 1), 'rss_end_median_mib': round(end / 1024, 1),
         'rss_final_mib': round(final_rss / 1024, 1),
         'rss_peak_mib': round(max(s[2] for s in samples) / 1024, 1),
         'rss_growth_percent': round(100 * growth, 2), 'maps_received': inflated_count,
+        # CPU per answered request [ms], by process: on 2 cores the clients compete too.
+        'cpu_ms_per_request': {name: round(1000 * seconds / len(records), 1)
+                               for name, seconds in cpu_used.items()},
         'parameters': parameters, 'machine': f'{platform.machine()}, {os.cpu_count()} cores',
         'python': platform.python_version(), 'numpy': np.__version__,
         'rss_samples_s_plans_mib': [[round(t - started, 1), count, round(rss / 1024, 1)]
@@ -267,19 +292,27 @@ def _markdown(reports: list[dict]) -> str:
         f'- {one["clients"]} client processes x {one["requests_per_client"]} `make_plan` '
         'requests each, one after the other (random free pairs, seeded per client).',
         '- Node VmRSS sampled every 0.5 s.',
+        '- Wall: from starting the clients to the last exit. Throughput: answers per second of '
+        'the serving window, from the first request sent to the last answer (the client '
+        'processes\' start-up is outside it). CPU per request: each process\'s user + system '
+        'time over the run divided by the answers (the clients\' includes their start-up).',
         f'- Commit {_commit()}, {one["machine"]}, Python {one["python"]}, numpy '
         f'{one["numpy"]}; one run each; timings on a shared machine are noisy.', '',
         '## Result', '',
-        '| workers | answered | with path | wall [s] | throughput [1/s] | p50 [s] | p90 [s] '
-        '| p99 [s] | max [s] | RSS warm / end / peak [MiB] | RSS growth |',
-        '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
+        '| workers | answered | with path | wall [s] | serving [s] | throughput [1/s] '
+        '| p50 [s] | p90 [s] '
+        '| p99 [s] | max [s] | RSS warm / end / peak [MiB] | RSS growth '
+        '| CPU per request [ms]: node / clients / map publisher / test |',
+        '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
     for r in reports:
-        lat = r['latency_s']
+        lat, cpu = r['latency_s'], r['cpu_ms_per_request']
         lines.append(
             f'| {r["workers"]} | {r["answered"]} | {r["with_path"]} | {r["wall_s"]} | '
+            f'{r["serving_s"]} | '
             f'{r["throughput_per_s"]} | {lat["p50"]} | {lat["p90"]} | {lat["p99"]} | '
             f'{lat["max"]} | {r["rss_warm_median_mib"]} / {r["rss_end_median_mib"]} / '
-            f'{r["rss_peak_mib"]} | {r["rss_growth_percent"]} % |')
+            f'{r["rss_peak_mib"]} | {r["rss_growth_percent"]} % | '
+            f'{cpu["node"]} / {cpu["clients"]} / {cpu["map_publisher"]} / {cpu["test"]} |')
     p99_ratio = two['latency_s']['p99'] / max(two['latency_s']['p50'], 1e-9)
     lines += ['', '## Targets (issue 11)', '',
               f'- throughput 2 workers / 1 worker: {ratio:.2f} (target >= 1.6)',
