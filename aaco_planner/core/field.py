@@ -42,6 +42,9 @@ _NO_PATH, _GROW = 3, 4
 _BLOCKED, _FREE, _NODE, _DONE = 0, 1, 2, 3
 #: Cells between two reads of the stop flag (a power of two, minus one).
 _POLL_MASK = 1023
+#: A settled diagonal cell makes a knight move redundant when w (c_b - sqrt(5) c_cur) is at
+#: most 2 (sqrt(5) - 2) = 0.472 (see _field_run16); less a margin for float32 rounding.
+_KNIGHT_SLACK = 0.44
 
 
 @kernel
@@ -128,6 +131,7 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
     relaxes.
     """
     weighted = cost_weight > 0.0
+    knight_slack = _KNIGHT_SLACK / cost_weight if weighted else 0.0
     ring_mask = head.size - 1
     capacity = entry_node.size
     targets = np.empty(16, dtype=np.int64)
@@ -156,6 +160,7 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
         cells[cur] = _DONE
         settled += 1
         up, down = cur - stride, cur + stride
+        cost_cur = cost[cur] if weighted else 0.0
         v_n, v_s, v_w, v_e = cells[up], cells[down], cells[cur - 1], cells[cur + 1]
         v_nw, v_ne = cells[up - 1], cells[up + 1]
         v_sw, v_se = cells[down - 1], cells[down + 1]
@@ -192,28 +197,34 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
         # skipped: b (settled from this bucket or a lower one, so D_b < D_cur + 1)
         # has relaxed the target with D_b + 1 < D_cur + sqrt(5) already.  That
         # skips about half the knight moves (those pointing back at the goal).
-        if v_nw == _NODE or (weighted and v_nw == _DONE):
+        # With costs the same holds when w (c_b - sqrt(5) c_cur) <= 2 (sqrt(5) - 2)
+        # (whatever the target's cost): in the cost-free aisles, nearly always.
+        if v_nw == _NODE or (weighted and v_nw == _DONE
+                             and cost[up - 1] - SQRT5 * cost_cur > knight_slack):
             if v_w >= _NODE and cells[up - 2] == _NODE:
                 targets[k], lengths[k] = up - 2, SQRT5
                 k += 1
             if v_n >= _NODE and cells[up - stride - 1] == _NODE:
                 targets[k], lengths[k] = up - stride - 1, SQRT5
                 k += 1
-        if v_ne == _NODE or (weighted and v_ne == _DONE):
+        if v_ne == _NODE or (weighted and v_ne == _DONE
+                             and cost[up + 1] - SQRT5 * cost_cur > knight_slack):
             if v_e >= _NODE and cells[up + 2] == _NODE:
                 targets[k], lengths[k] = up + 2, SQRT5
                 k += 1
             if v_n >= _NODE and cells[up - stride + 1] == _NODE:
                 targets[k], lengths[k] = up - stride + 1, SQRT5
                 k += 1
-        if v_sw == _NODE or (weighted and v_sw == _DONE):
+        if v_sw == _NODE or (weighted and v_sw == _DONE
+                             and cost[down - 1] - SQRT5 * cost_cur > knight_slack):
             if v_w >= _NODE and cells[down - 2] == _NODE:
                 targets[k], lengths[k] = down - 2, SQRT5
                 k += 1
             if v_s >= _NODE and cells[down + stride - 1] == _NODE:
                 targets[k], lengths[k] = down + stride - 1, SQRT5
                 k += 1
-        if v_se == _NODE or (weighted and v_se == _DONE):
+        if v_se == _NODE or (weighted and v_se == _DONE
+                             and cost[down + 1] - SQRT5 * cost_cur > knight_slack):
             if v_e >= _NODE and cells[down + 2] == _NODE:
                 targets[k], lengths[k] = down + 2, SQRT5
                 k += 1
@@ -221,7 +232,6 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
                 targets[k], lengths[k] = down + stride + 1, SQRT5
                 k += 1
         d_cur = dist[cur]
-        cost_cur = cost[cur] if weighted else 0.0
         for i in range(k):
             nxt = targets[i]
             step = lengths[i]
