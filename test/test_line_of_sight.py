@@ -16,8 +16,9 @@ import numpy as np
 import oracle_los
 import pytest
 
-from aaco_planner.core.line_of_sight import (blocked_square, coarse_blocker, exact_blocker,
-                                             MIN_SAMPLE_STEP, segment_is_clear, segments_clear,
+from aaco_planner.core.line_of_sight import (blocked_square, clear_run, coarse_blocker,
+                                             exact_blocker, MIN_SAMPLE_STEP, NO_CLEAR_RUN,
+                                             segment_cost_within, segment_is_clear, segments_clear,
                                              segments_clear_sampled, segments_cost, touched_cells,
                                              touches)
 
@@ -496,6 +497,49 @@ def test_segments_cost_is_symmetric_and_additive_along_a_line():
         ab, bc, ac = segments_cost(cost, [a, b, a], [b, c, c])
         assert ac == pytest.approx(ab + bc, rel=1e-9, abs=1e-9)
         assert segments_cost(cost, [c], [a])[0] == pytest.approx(ac, rel=1e-9, abs=1e-9)
+
+
+def _banded(seed: int, size: int = 120):
+    # Blocked racks with cost bands around them and wide cost-free aisles, like a warehouse.
+    rng = np.random.default_rng(seed)
+    blocked = np.zeros((size, size), dtype=bool)
+    for _ in range(12):
+        r, c = rng.integers(0, size - 10, size=2)
+        blocked[r:r + rng.integers(2, 10), c:c + rng.integers(2, 10)] = True
+    from aaco_planner.core.costs import distance_to_obstacles
+    dist = distance_to_obstacles(blocked)
+    cost = np.where((dist > 0) & (dist < 6), np.exp(-0.4 * dist), 0.0).astype(np.float32)
+    return blocked, cost
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_clear_run_is_the_chessboard_distance_to_a_costly_cell(seed):
+    blocked, cost = _banded(seed, 60)
+    run = clear_run(blocked, cost)
+    costly = np.argwhere(blocked | (cost > 0))
+    height, width = blocked.shape
+    for r in range(height):
+        for c in range(width):
+            # Outside the grid counts as costly: the nearest outside cell is one past an edge.
+            edge = min(r + 1, c + 1, height - r, width - c)
+            near = np.abs(costly - (r, c)).max(axis=1).min() if len(costly) else edge
+            assert run[r, c] == min(near, edge, 255)
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_cost_walk_jumping_on_the_clear_run_gives_the_same_bits(seed):
+    blocked, cost = _banded(seed)
+    run = clear_run(blocked, cost)
+    assert run.max() >= 8                                  # long jumps are taken
+    rng = np.random.default_rng(seed)
+    for _ in range(3000):
+        r0, c0, r1, c1 = (int(v) for v in rng.integers(0, blocked.shape[0], size=4))
+        for check in (np.bool_(False), np.bool_(True)):
+            for limit in (np.inf, float(rng.random() * 3.0)):
+                plain = segment_cost_within(cost, blocked, check, r0, c0, r1, c1, limit,
+                                            NO_CLEAR_RUN)
+                jumped = segment_cost_within(cost, blocked, check, r0, c0, r1, c1, limit, run)
+                assert plain == jumped, (r0, c0, r1, c1, check, limit)
 
 
 def test_mismatched_shapes_refused():

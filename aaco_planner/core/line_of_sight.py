@@ -30,8 +30,8 @@ _FALSE = np.bool_(False)
 #: Smallest sample spacing of the sampled test [cells]; finer ones only cost time.
 MIN_SAMPLE_STEP = 0.01
 
-__all__ = ['MIN_SAMPLE_STEP', 'segment_is_clear', 'segments_clear', 'segments_clear_sampled',
-           'segments_cost', 'touched_cells']
+__all__ = ['MIN_SAMPLE_STEP', 'NO_CLEAR_RUN', 'clear_run', 'segment_is_clear', 'segments_clear',
+           'segments_clear_sampled', 'segments_cost', 'touched_cells']
 
 
 # ---------------------------------------------------------------------------
@@ -180,7 +180,67 @@ def sampled_clear(blocked, r0, c0, r1, c1, step_cells):
 
 
 @kernel
-def segment_cost_within(cell_cost, blocked, check_blocked, r0, c0, r1, c1, limit):
+def _clear_run_kernel(blocked, cell_cost, out):
+    # Two chamfer passes with unit steps to the 8 neighbours: the chessboard distance.
+    height, width = blocked.shape
+    for r in range(height):
+        for c in range(width):
+            if blocked[r, c] or cell_cost[r, c] > 0.0:
+                out[r, c] = 0
+                continue
+            best = min(r + 1, c + 1, height - r, width - c, 255)
+            if r > 0:
+                best = min(best, out[r - 1, c] + 1)
+                if c > 0:
+                    best = min(best, out[r - 1, c - 1] + 1)
+                if c + 1 < width:
+                    best = min(best, out[r - 1, c + 1] + 1)
+            if c > 0:
+                best = min(best, out[r, c - 1] + 1)
+            out[r, c] = min(best, 255)
+    for r in range(height - 1, -1, -1):
+        for c in range(width - 1, -1, -1):
+            best = np.int64(out[r, c])
+            if best == 0:
+                continue
+            if r + 1 < height:
+                best = min(best, out[r + 1, c] + 1)
+                if c > 0:
+                    best = min(best, out[r + 1, c - 1] + 1)
+                if c + 1 < width:
+                    best = min(best, out[r + 1, c + 1] + 1)
+            if c + 1 < width:
+                best = min(best, out[r, c + 1] + 1)
+            out[r, c] = min(best, 255)
+
+
+def clear_run(blocked: NDArray[np.bool_], cell_cost: NDArray[np.floating]) -> NDArray[np.uint8]:
+    """
+    Return, per cell, a lower bound on the distance to the nearest costly cell [cells].
+
+    A costly cell is blocked, has a cost above 0 or lies outside the grid; the
+    value is the chessboard distance between cell centres (at most the
+    Euclidean one), capped at 255, and 0 on costly cells.  The cost walks of
+    the smoothing jump ahead with it across cost-free cells, which add
+    nothing to an integral.
+    """
+    blocked = kernel_array(blocked, np.bool_)
+    cost = kernel_array(cell_cost, np.float32)
+    if cost.shape != blocked.shape:
+        raise ValueError(f'cell_cost shape {cost.shape} differs from the map {blocked.shape}')
+    out = np.empty(blocked.shape, dtype=np.uint8)
+    _clear_run_kernel(blocked, cost, out)
+    return out
+
+
+#: A (1, 1) stand-in: no jumps in the cost walk.
+NO_CLEAR_RUN = np.zeros((1, 1), dtype=np.uint8)
+# A cell whose clear run is this long or more starts a jump.
+_MIN_JUMP_RUN = 4
+
+
+@kernel
+def segment_cost_within(cell_cost, blocked, check_blocked, r0, c0, r1, c1, limit, run):
     """
     Return ``(integral, row, col)``: the integral of ``cell_cost`` along the segment.
 
@@ -198,8 +258,15 @@ def segment_cost_within(cell_cost, blocked, check_blocked, r0, c0, r1, c1, limit
     integers, so a pass through a corner advances both axes at once and the
     two diagonal neighbours it meets add nothing.  Cells outside the grid cost
     ``inf``.
+
+    ``run`` (:func:`clear_run` of the same ``blocked`` and ``cell_cost``, or
+    the 1 x 1 :data:`NO_CLEAR_RUN`) lets the walk jump: every cell the
+    segment meets within ``run - 1.5`` of where it entered a cell whose run
+    is ``run`` is free and costs 0, so the walk resumes in the cell beyond.
+    The skipped cells would add exactly 0: the integral is the same.
     """
     height, width = cell_cost.shape
+    jumps = run.shape[0] == height and run.shape[1] == width
     dr = r1 - r0
     dc = c1 - c0
     nr = abs(dr)
@@ -235,6 +302,17 @@ def segment_cost_within(cell_cost, blocked, check_blocked, r0, c0, r1, c1, limit
             return np.inf, -1, -1
         if check_blocked and blocked[row, col]:
             return np.inf, row, col
+        if jumps and run[row, col] >= _MIN_JUMP_RUN:
+            # From p(t_prev) inside this cell, the points within run - 1.5 lie within
+            # run - 0.8 of its centre, and the cells they meet within run - 0.1: free, 0.
+            t_jump = t_prev + (run[row, col] - 1.5) / length
+            if t_jump >= 1.0:
+                return total, -1, -1
+            # Crossings at or before t_jump are behind: (2 i + 1) / (2 nr) <= t_jump.
+            i = min(nr, np.int64(np.floor(nr * t_jump + 0.5)))
+            j = min(nc, np.int64(np.floor(nc * t_jump + 0.5)))
+            t_prev = t_jump
+            continue
         total += cell_cost[row, col] * ((t_next - t_prev) * length)
         if not (take_row or take_col) or total > limit:
             return total, -1, -1
@@ -262,9 +340,10 @@ def _batch_sampled(blocked, starts, ends, step_cells, out):
 def _batch_cost(cell_cost, starts, ends, out):
     # The types of the smoothing's calls (a bool map, a typed bool): one compiled walk.
     unused = np.zeros((1, 1), dtype=np.bool_)
+    no_run = np.zeros((1, 1), dtype=np.uint8)
     for k in range(starts.shape[0]):
         out[k] = segment_cost_within(cell_cost, unused, _FALSE, starts[k, 0], starts[k, 1],
-                                     ends[k, 0], ends[k, 1], np.inf)[0]
+                                     ends[k, 0], ends[k, 1], np.inf, no_run)[0]
 
 
 @kernel

@@ -50,7 +50,7 @@ from .field import cost_to_go, descend
 from .grid import GridMap
 from .heuristics import HEURISTIC_REGISTRY
 from .inflation import inflate_mask
-from .line_of_sight import segment_is_clear
+from .line_of_sight import clear_run, segment_is_clear
 from .objective import cell_path_objective, path_clearance, path_objective
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
 from .scratch import ScratchPool
@@ -373,6 +373,7 @@ class Planner:
         self.grid = grid
         self.raw_grid = self._checked_raw(raw_grid)
         self._free_padded: NDArray[np.uint8] | None = None
+        self._cost_run: NDArray[np.uint8] | None = None
         self.cache = ReplanCache(replan_cache_mb)
         # Plans may run on several threads at once; the cache is shared.
         self._cache_lock = threading.Lock()
@@ -385,6 +386,12 @@ class Planner:
         if self._free_padded is None:
             self._free_padded = padded_free(self.grid.blocked)
         return self._free_padded
+
+    def cost_run(self) -> NDArray[np.uint8]:
+        """Return :func:`.line_of_sight.clear_run` of the full-resolution grid (made once)."""
+        if self._cost_run is None:
+            self._cost_run = clear_run(self.grid.blocked, self.grid.cost)
+        return self._cost_run
 
     def _checked_raw(self, raw_grid: GridMap | None) -> GridMap | None:
         if raw_grid is None:
@@ -676,10 +683,12 @@ class Planner:
         # cancellation stops it.
         with StopSignal(should_stop) as cancel_only:
             raws = [raw for raw, _, _ in candidates]
+            # The cost walks jump across cost-free cells (the run made once per map).
+            run = self.cost_run() if weight > 0.0 and factor == 1 else None
             smoothed_all, fell_back = smooth_paths(
                 pgrid.blocked, raws, config.smoothing, config.los_sample_step, 'greedy',
                 cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
-                return_fallback=True)
+                return_fallback=True, cost_run=run)
             if config.shortcut == 'optimal':
                 # Optimal shortcutting costs tens of ms a long path: rank the colony's
                 # candidates by their greedy-smoothed length (J), then smooth the guide
@@ -701,7 +710,7 @@ class Planner:
                     'optimal', cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
                     return_fallback=True,
                     programme=state.programme if backwards else None,
-                    return_programmes=True)
+                    return_programmes=True, cost_run=run)
                 if backwards:
                     smoothed_all[0] = smoothed_all[0][::-1]
                     if programmes[0] is not None:

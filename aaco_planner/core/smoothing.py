@@ -52,9 +52,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .jit import kernel, register_warm_up
-from .line_of_sight import (check_sample_step, coarse_blocker, exact_blocker, kernel_array,
-                            blocked_square, sampled_clear, segment_cost_within, segments_clear,
-                            touches)
+from .line_of_sight import (check_sample_step, clear_run, coarse_blocker, exact_blocker,
+                            kernel_array, blocked_square, NO_CLEAR_RUN, sampled_clear,
+                            segment_cost_within, segments_clear, touches)
 
 __all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OptimalProgramme',
            'OPTIMAL_WORK_CAP', 'WORK_PER_POP', 'WORK_PER_TEST']
@@ -184,18 +184,18 @@ def _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj, r0, c0, r1
 
 
 @kernel
-def _weight(blocked, cell_cost, cost_weight, use_cost, work, r0, c0, r1, c1):
+def _weight(blocked, cell_cost, runs, cost_weight, use_cost, work, r0, c0, r1, c1):
     """Return a segment's weight: its length, plus ``cost_weight`` times its cost integral."""
     length = np.hypot(float(r0 - r1), float(c0 - c1))
     if not use_cost:
         return length
     work[0] += 1
     return length + cost_weight * segment_cost_within(cell_cost, blocked, _FALSE, r0, c0, r1,
-                                                      c1, np.inf)[0]
+                                                      c1, np.inf, runs)[0]
 
 
 @kernel
-def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
+def _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost, points, lo, hi,
             memo, work, stop_flag, keep, donors, raw, witness):
     """
     Greedy shortcuts of ``points[lo:hi]`` into ``keep``; return _DONE or _STOPPED.
@@ -216,7 +216,7 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
     if use_cost:
         for k in range(1, n):
             a = lo + k - 1
-            raw[k] = raw[k - 1] + _weight(blocked, cell_cost, cost_weight, use_cost, work,
+            raw[k] = raw[k - 1] + _weight(blocked, cell_cost, runs, cost_weight, use_cost, work,
                                           points[a, 0], points[a, 1], points[a + 1, 0],
                                           points[a + 1, 1])
     keep[lo] = True
@@ -267,7 +267,7 @@ def _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poin
                 cost = segment_cost_within(cell_cost, blocked, _FALSE, points[a, 0],
                                            points[a, 1], points[b, 0], points[b, 1],
                                            (allowed - length) / cost_weight * (1.0 + 1e-9)
-                                           + 1e-12)[0]
+                                           + 1e-12, runs)[0]
                 if length + cost_weight * cost > allowed:
                     continue
             nxt = j
@@ -299,7 +299,7 @@ def _shadowed(boxes, block, r, c, witness, w):
 
 
 @kernel
-def _costed_total(blocked, sampled, step_cells, cell_cost, cost_weight, memo, work, witness,
+def _costed_total(blocked, sampled, step_cells, cell_cost, runs, cost_weight, memo, work, witness,
                   wi, wj, best_i, r0, c0, r1, c1, incumbent):
     """
     Return ``best_i`` plus the weight of a segment when it is clear, else ``inf``.
@@ -322,7 +322,7 @@ def _costed_total(blocked, sampled, step_cells, cell_cost, cost_weight, memo, wo
     if not found:
         # Verdicts as of the full walk: the limit is a little generous.
         cost, row, col = segment_cost_within(cell_cost, blocked, not sampled, r0, c0, r1, c1,
-                                             limit * (1.0 + 1e-9) + 1e-12)
+                                             limit * (1.0 + 1e-9) + 1e-12, runs)
         found = row >= 0
     if found:
         if 0 <= row < blocked.shape[0] and 0 <= col < blocked.shape[1]:
@@ -356,7 +356,7 @@ def _heap_sift_down(keys, ids, start, size):
 
 
 @kernel
-def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points, lo, hi,
+def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost, points, lo, hi,
              memo, work, work_cap, stop_flag, keep, best_all, parent_all, donor_lo, shared,
              witness_all, twin_hi, shared_last, heap_keys, heap_ids, witness, boxes):
     """
@@ -408,7 +408,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
         b = lo + j
         rb, cb = points[b, 0], points[b, 1]
         # The step from j - 1 is always allowed: an upper bound for the rest.
-        incumbent = best[j - 1] + _weight(blocked, cell_cost, cost_weight, use_cost, work,
+        incumbent = best[j - 1] + _weight(blocked, cell_cost, runs, cost_weight, use_cost, work,
                                           points[b - 1, 0], points[b - 1, 1], rb, cb)
         chosen = j - 1
         size = 0
@@ -460,7 +460,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, poi
             before = work[0]
             a = lo + i
             if use_cost:
-                total = _costed_total(blocked, sampled, step_cells, cell_cost, cost_weight,
+                total = _costed_total(blocked, sampled, step_cells, cell_cost, runs, cost_weight,
                                       memo, work, witness, i, n, best[i], points[a, 0],
                                       points[a, 1], rb, cb, incumbent)
                 visible = total < incumbent
@@ -512,7 +512,7 @@ def _common_run(points, lo_a, hi_a, lo_b, hi_b, from_end):
 
 
 @kernel
-def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, points,
+def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, optimal, points,
                 offsets, given, work_cap, stop_flag, memo, keep, fell_back, floats, ints, rows):
     """
     Smooth every path ``points[offsets[p]:offsets[p + 1]]``; mark kept points in ``keep``.
@@ -571,7 +571,7 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
                     if run > shared_last:
                         shared_last = run
                         twin_hi = offsets[q + 1]
-            status = _optimal(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost,
+            status = _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost,
                               points, lo, hi, memo, work, work_cap, stop_flag, keep, best_all,
                               parent_all, donor_lo, shared, witness_all, twin_hi, shared_last,
                               heap_keys, heap_ids, witness_path, boxes)
@@ -592,8 +592,8 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, cost_weight, optimal, p
                     donors[used, 3] = _common_run(points, lo, hi, offsets[q], offsets[q + 1],
                                                   _ZERO)
                     used += 1
-        status = _greedy(blocked, sampled, step_cells, cell_cost, cost_weight, use_cost, points,
-                         lo, hi, memo, work, stop_flag, keep, donors[:used], raw,
+        status = _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost,
+                         points, lo, hi, memo, work, stop_flag, keep, donors[:used], raw,
                          witness_greedy)
         if status == _DONE:
             finished[p] = 2
@@ -700,7 +700,8 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
                  cell_cost: NDArray[np.floating] | None = None, cost_weight: float = 0.0,
                  stop=None, return_fallback: bool = False, work_cap: int | None = None,
                  programme: OptimalProgramme | None = None,
-                 return_programmes: bool = False):
+                 return_programmes: bool = False,
+                 cost_run: NDArray[np.uint8] | None = None):
     """
     Smooth several paths in one compiled call; see :func:`smooth_path`.
 
@@ -714,6 +715,8 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
     path that shares its first points: the programme over those points is
     not run again.  ``return_programmes`` appends a list with each path's
     :class:`OptimalProgramme` (None where the search did not finish).
+    ``cost_run`` is :func:`.line_of_sight.clear_run` of ``blocked`` and
+    ``cell_cost`` (made here when None; a planner keeps one per map).
     """
     if shortcut not in ('greedy', 'optimal'):
         raise ValueError(f'shortcut must be greedy or optimal, got {shortcut!r}')
@@ -738,8 +741,13 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
         if cost.shape != blocked.shape:
             raise ValueError(f'cell_cost shape {cost.shape} differs from the map '
                              f'{blocked.shape}')
+        run = (clear_run(blocked, cost) if cost_run is None
+               else kernel_array(cost_run, np.uint8))
+        if run.shape != blocked.shape:
+            raise ValueError(f'cost_run shape {run.shape} differs from the map {blocked.shape}')
     else:
         cost = np.zeros((1, 1), dtype=np.float32)
+        run = NO_CLEAR_RUN
     cap = OPTIMAL_WORK_CAP if work_cap is None else int(work_cap)
     flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
     deduped = [_dedupe(p) for p in paths]
@@ -767,7 +775,7 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
         floats[:n0] = programme.best
         ints[:n0] = programme.parent
         rows[:n0] = programme.witness
-    _smooth_all(blocked, mode == 'sampled', step, cost, cost_weight, shortcut == 'optimal',
+    _smooth_all(blocked, mode == 'sampled', step, cost, run, cost_weight, shortcut == 'optimal',
                 points, offsets, np.int64(given), np.int64(cap), flag, memo, keep, fell_back,
                 floats, ints, rows)
     out = [deduped[k][keep[offsets[k]:offsets[k + 1]]] for k in range(given, len(deduped))]
