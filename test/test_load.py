@@ -3,7 +3,8 @@ Fleet load benchmark (issues 6 and 11): 8 client processes x 100 ``make_plan`` r
 
 The planner node runs on the bundled Nav2 warehouse map (1006 x 1674 cells at
 0.03 m) at full resolution (a 1 s budget), while ``map_publisher --period 1``
-republishes the map every second.  The same run is made with 1 and with 2
+republishes the map every second.  Each client's pairs are random free cells
+at least half the map's diagonal apart, seeded.  The same run is made with 1 and with 2
 planning workers (``planner_threads``).  Every request must be answered, each
 answer that carries a path must end at its own goal (nothing lost or mixed
 up) and be clear on the inflated map, and the node's resident memory must
@@ -20,7 +21,8 @@ Marked ``load`` and ``slow`` (outside the default run)::
 
 ``AACO_LOAD_CLIENTS`` and ``AACO_LOAD_REQUESTS`` shrink it for a quick try
 (targets are then off unless ``AACO_LOAD_TARGETS=1``); ``AACO_LOAD_BUDGET_S``
-sets ``max_planning_time`` (default 1.0).  This file is also the
+sets ``max_planning_time`` (default 1.0); ``AACO_LOAD_PROFILE=warehouse`` runs the
+node with ``config/warehouse.yaml``.  This file is also the
 client program: ``python test_load.py --client ...``.
 """
 
@@ -43,7 +45,15 @@ CLIENTS = int(os.environ.get('AACO_LOAD_CLIENTS', '8'))
 REQUESTS = int(os.environ.get('AACO_LOAD_REQUESTS', '100'))
 #: ``AACO_LOAD_BUDGET_S`` widens the budget for a run on a slow engine.
 PARAMETERS = {'max_planning_time': float(os.environ.get('AACO_LOAD_BUDGET_S', '1.0')), 'seed': 1}
+#: The node's parameters: its defaults, or with ``AACO_LOAD_PROFILE=warehouse`` the profile
+#: ``config/warehouse.yaml`` (cost-aware, poses every 0.1 m) that an AGV fleet here would run.
+PROFILE = os.environ.get('AACO_LOAD_PROFILE', 'defaults')
+PROFILE_FILE = (None if PROFILE == 'defaults'
+                else Path(__file__).resolve().parents[1] / 'config' / f'{PROFILE}.yaml')
 WORKERS = (1, 2)
+#: Far apart, as a fleet's missions across the warehouse: start and goal at least this
+#: fraction of the map's diagonal apart.
+FAR_FRACTION = 0.5
 FULL_SIZE = CLIENTS >= 8 and REQUESTS >= 100
 CHECK_TARGETS = os.environ.get('AACO_LOAD_TARGETS', '1' if FULL_SIZE else '0') == '1'
 #: Seconds one request may wait: all other clients' plans may be queued before it.
@@ -123,11 +133,17 @@ def _warehouse():
     return msg, inflate(grid_from_occupancy_grid(msg), 0.3)
 
 
-def _pairs(grid, count: int, seed: int):
+def _pairs(grid, count: int, seed: int, min_fraction: float = 0.0):
+    """Return seeded random free pairs at least ``min_fraction`` of the map diagonal apart."""
     rng = np.random.default_rng(seed)
     free = np.argwhere(~grid.blocked)
-    cells = free[rng.integers(len(free), size=(count, 2))]
-    return [[list(grid.cell_to_world(*a)), list(grid.cell_to_world(*b))] for a, b in cells]
+    min_cells = min_fraction * float(np.hypot(*grid.blocked.shape))
+    pairs = []
+    while len(pairs) < count:
+        a, b = free[rng.integers(len(free), size=2)]
+        if np.hypot(*(a - b)) >= min_cells:
+            pairs.append([list(grid.cell_to_world(*a)), list(grid.cell_to_world(*b))])
+    return pairs
 
 
 def _clear(poses, grid) -> bool:
@@ -157,7 +173,8 @@ def _run(tmp_path: Path, msg, grid, workers: int) -> dict:
     parameters = {**PARAMETERS, 'planner_threads': workers}
     domain = fresh_domain_id()
     env = ros_env(domain)
-    node = PlannerProcess(tmp_path / 'planner.log', domain, parameters)
+    profile = [] if PROFILE_FILE is None else ['--params-file', str(PROFILE_FILE)]
+    node = PlannerProcess(tmp_path / 'planner.log', domain, parameters, profile)
     ros = RosSide(domain)
     publisher_log = open(tmp_path / 'map_publisher.log', 'wb')
     publisher = subprocess.Popen(
@@ -166,7 +183,7 @@ def _run(tmp_path: Path, msg, grid, workers: int) -> dict:
     clients = []
     samples = []  # (time, plans answered so far, VmRSS KiB)
     stop = threading.Event()
-    pairs = [_pairs(grid, REQUESTS, 100 + index) for index in range(CLIENTS)]
+    pairs = [_pairs(grid, REQUESTS, 100 + index, FAR_FRACTION) for index in range(CLIENTS)]
 
     def sample() -> None:
         while not stop.wait(0.5):
@@ -285,12 +302,14 @@ def _markdown(reports: list[dict]) -> str:
         'Written by `test/test_load.py::test_fleet_load` '
         '(`pytest -m load test/test_load.py -s`).', '',
         '## Set-up', '',
-        f'- The planner node (a subprocess, own ROS_DOMAIN_ID, LOCALHOST discovery) on the '
-        f'bundled Nav2 warehouse map, 1006 x 1674 cells at 0.03 m, full resolution, parameters '
-        f'{PARAMETERS} plus `planner_threads` 1, then 2.',
+        '- The planner node (a subprocess, own ROS_DOMAIN_ID, LOCALHOST discovery) on the '
+        'bundled Nav2 warehouse map, 1006 x 1674 cells at 0.03 m, full resolution, '
+        + (f'the parameters of `config/{PROFILE}.yaml` and ' if PROFILE_FILE else 'defaults and ')
+        + f'{PARAMETERS}, with `planner_threads` 1, then 2.',
         '- `map_publisher --period 1.0` republishes the map every second.',
         f'- {one["clients"]} client processes x {one["requests_per_client"]} `make_plan` '
-        'requests each, one after the other (random free pairs, seeded per client).',
+        'requests each, one after the other (random free pairs at least '
+        f'{FAR_FRACTION:g} x the map diagonal apart, seeded per client).',
         '- Node VmRSS sampled every 0.5 s.',
         '- Wall: from starting the clients to the last exit. Throughput: answers per second of '
         'the serving window, from the first request sent to the last answer (the client '
