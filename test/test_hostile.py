@@ -16,9 +16,9 @@ it from the test process the way the issue's outside client did:
 * SIGTERM under load answers every waiting caller; a double SIGINT exits 0.
 
 Timing limits are generous (CI runs on 2 shared cores); all run in the
-default ``make test`` (about a minute together).  Two targets need the compiled
-engine and are marked xfail until it is merged: a second client served with
-the expensive settings, and the 1 x 100000 plan's peak within the memory budget.
+default ``make test`` (about a minute together).  Two targets hold thanks to the
+compiled engine: a second client served with the expensive settings, and the
+1 x 100000 plan's peak within the memory budget (none is marked xfail).
 """
 
 from __future__ import annotations
