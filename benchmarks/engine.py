@@ -303,8 +303,8 @@ def _startup() -> tuple[list[str], dict[str, Any]]:
             runs.append((label, imp, warm))
     lines = ['A fresh process imports the planner and compiles (cold: an empty '
              '`NUMBA_CACHE_DIR`) or loads (warm) every kernel with `jit.warm_up()`. '
-             'The node does the same before it announces it is ready (its own start-up '
-             'time is measured in `load.md`).', '']
+             'The node does the same before it announces it is ready; its own start-up '
+             'time, from exec to its ready log line, is quoted in the README.', '']
     lines += md_table(['run', 'import [s]', 'warm-up [s]'],
                       [[label, f'{a:.2f}', f'{b:.2f}'] for label, a, b in runs])
     return lines, {'runs': runs}
