@@ -399,6 +399,7 @@ def test_sigterm_during_full_load_answers_every_waiting_caller(tmp_path):
         node.stop()
         ros.close()
     log = node.log()
+    print(f'\nsigterm under load: exit code {code} after {exit_s:.2f} s')
     assert code == 0, log
     assert exit_s < 1.0 + 1.0, exit_s  # the target is 1 s; the margin is a loaded 2-core CI
     assert log.count('make_plan: ') == 8, log  # one answer (logged) per caller
