@@ -535,6 +535,31 @@ def test_after_the_warm_up_a_plan_compiles_nothing():
     assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
 
 
+def test_a_cold_warm_up_shares_the_compiling_with_a_helper_and_leaves_nothing_to_compile(
+        tmp_path):
+    # On a cold cache a helper process compiles the smoothing into it; this process then
+    # loads those kernels, and a plan afterwards still compiles nothing. On the now warm
+    # cache no helper starts.
+    import json
+    import os
+    import subprocess
+    import sys
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip('the helper needs two cores')
+    script = _NOTHING_LEFT_TO_COMPILE + 'print(json.dumps(jit._helper_used))\n'
+    env = {**os.environ, 'NUMBA_CACHE_DIR': str(tmp_path)}
+    env.pop('AACO_WARM_UP_HELPER', None)
+    for expected_helper in (True, False):
+        out = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                             timeout=600, env=env)
+        assert out.returncode == 0, out.stderr[-2000:]
+        changed, helper = (json.loads(line) for line in out.stdout.strip().splitlines()[-2:])
+        assert changed == {}
+        assert helper is expected_helper
+    assert any(name.startswith('smoothing.') for _, _, names in os.walk(tmp_path)
+               for name in names)
+
+
 def test_sampled_smoothing_keeps_collinear_waypoints_its_test_needs():
     # Found by the slow property run: (8, 0) -> (2, 0) -> (1, 0) passes the sampled test
     # at step 2, but the merged (8, 0) -> (1, 0) samples rows 8, 6, 4, 2 and 1 only, and

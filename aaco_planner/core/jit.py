@@ -3,8 +3,8 @@ Compiled kernels: one decorator for all of them, a cache a user can write, warm-
 
 Every kernel of the core is a numba ``njit`` function made with :func:`kernel`:
 ``nogil=True`` (two plans run truly in parallel on two threads) and cached on
-disk, so a process pays the 8-10 s compile once per machine and afterwards
-only loads the machine code (about half a second).
+disk, so a process pays the compile (12-18 s on two cores) once per machine
+and afterwards only loads the machine code (about half a second).
 
 The cache lives in ``NUMBA_CACHE_DIR`` when that is set, else in
 ``$XDG_CACHE_HOME/aaco_planner/numba`` (``~/.cache/...``).  When no writable
@@ -13,12 +13,18 @@ so: an unwritable cache never breaks an import.
 
 Compilation is lazy; :func:`warm_up` compiles (or loads) every registered
 kernel by running it on a tiny input, so that the node and the CLI pay it at
-start-up and never inside a plan request.
+start-up and never inside a plan request.  On a cold cache with two or more
+cores, a helper process compiles the smoothing's kernels into the cache while
+this one compiles the rest, then this one loads them: compiling is
+single-threaded, and the smoothing is about a third of it.
+``AACO_WARM_UP_HELPER=0`` turns the helper off.
 """
 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -64,6 +70,8 @@ if CACHE_DIR is not None:
 _WARM_UPS: list[Callable[[], object]] = []
 _warm_lock = threading.Lock()
 _warm = False
+#: Whether the warm-up of this process had a helper compile part of it.
+_helper_used = False
 
 
 def kernel(function=None, **options):
@@ -94,6 +102,42 @@ def register_warm_up(function: Callable[[], object]) -> Callable[[], object]:
     return function
 
 
+#: Warm-ups (``module:function``) a helper process runs on a cold cache.
+_HELPER_WARM_UPS = ('aaco_planner.core.smoothing:_warm_up', 'aaco_planner.core.objective:_warm_up')
+#: A first warm-up slower than this was compiling, not loading: the cache is cold [s].
+_COLD_FIRST_S = 0.4
+#: How long the helper may take before this process compiles its share itself [s].
+_HELPER_TIMEOUT_S = 120.0
+_HELPER_SCRIPT = '''
+import importlib, sys
+sys.path.insert(0, sys.argv[1])
+from aaco_planner.core import jit  # noqa: F401 - the cache folder first
+for target in sys.argv[2:]:
+    module, name = target.split(':')
+    getattr(importlib.import_module(module), name)()
+'''
+
+
+def _name(function: Callable[[], object]) -> str:
+    return f'{function.__module__}:{function.__name__}'
+
+
+def _start_helper(names: list[str]) -> subprocess.Popen | None:
+    """Start a process that compiles the warm-ups ``names`` into the cache (None: not now)."""
+    if (not names or CACHE_DIR is None or os.environ.get('AACO_WARM_UP_HELPER') == '0'
+            or len(os.sched_getaffinity(0)) < 2):
+        return None
+    package_parent = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(
+        __file__))))
+    try:
+        return subprocess.Popen(
+            [sys.executable, '-c', _HELPER_SCRIPT, package_parent, *names],
+            env={**os.environ, 'NUMBA_CACHE_DIR': CACHE_DIR, 'AACO_WARM_UP_HELPER': '0'},
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:
+        return None
+
+
 def warm_up() -> float:
     """
     Compile or load every registered kernel; return the seconds it took.
@@ -101,11 +145,31 @@ def warm_up() -> float:
     Safe to call from several threads and more than once (later calls return
     at once).  Importing the core's planner registers every kernel it uses.
     """
-    global _warm
+    global _warm, _helper_used
     started = time.perf_counter()
     with _warm_lock:
         if not _warm:
-            for function in list(_WARM_UPS):
+            functions = list(_WARM_UPS)
+            helper = None
+            deferred: list[Callable[[], object]] = []
+            for index, function in enumerate(functions):
+                if helper is not None and _name(function) in _HELPER_WARM_UPS:
+                    deferred.append(function)
+                    continue
+                begun = time.perf_counter()
+                function()
+                if index == 0 and time.perf_counter() - begun > _COLD_FIRST_S:
+                    helper = _start_helper([_name(f) for f in functions[1:]
+                                            if _name(f) in _HELPER_WARM_UPS])
+            if helper is not None:
+                _helper_used = True
+                try:
+                    helper.wait(timeout=_HELPER_TIMEOUT_S)
+                except subprocess.TimeoutExpired:
+                    helper.kill()
+                    helper.wait()
+            # Loaded from the cache the helper filled; compiled here if it failed.
+            for function in deferred:
                 function()
             _warm = True
     return time.perf_counter() - started
