@@ -122,10 +122,15 @@ def _name(function: Callable[[], object]) -> str:
     return f'{function.__module__}:{function.__name__}'
 
 
+def _usable_cores() -> int:
+    affinity = getattr(os, 'sched_getaffinity', None)
+    return len(affinity(0)) if affinity is not None else (os.cpu_count() or 1)
+
+
 def _start_helper(names: list[str]) -> subprocess.Popen | None:
     """Start a process that compiles the warm-ups ``names`` into the cache (None: not now)."""
     if (not names or CACHE_DIR is None or os.environ.get('AACO_WARM_UP_HELPER') == '0'
-            or len(os.sched_getaffinity(0)) < 2):
+            or _usable_cores() < 2):
         return None
     package_parent = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(
         __file__))))
