@@ -176,8 +176,14 @@ def test_burst_beyond_the_queue_is_refused_at_once_with_busy(tmp_path):
         ros = sess.ros
         ros.publish_and_wait_inflated(occupancy_msg(np.zeros((100, 100), np.int8), RES))
         from nav_msgs.srv import GetPlan
+        from rclpy.qos import QoSProfile
+        from rclpy.qos import ReliabilityPolicy
 
-        clients = [ros.node.create_client(GetPlan, 'make_plan') for _ in range(50)]
+        # As in _many_clients: all 50 readers here take every reply of the burst on this
+        # process's one spinning thread; depth-10 readers overflow when it is starved.
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        clients = [ros.node.create_client(GetPlan, 'make_plan', qos_profile=qos)
+                   for _ in range(50)]
         for client in clients:
             assert client.wait_for_service(timeout_sec=20.0)
         goals = [(9.55, 0.55 + 0.15 * k) for k in range(50)]
