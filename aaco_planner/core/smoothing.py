@@ -52,9 +52,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .jit import kernel, register_warm_up
-from .line_of_sight import (check_sample_step, clear_run, coarse_blocker, exact_blocker,
-                            kernel_array, blocked_square, NO_CLEAR_RUN, sampled_clear,
-                            segment_cost_within, segments_clear, touches)
+from .line_of_sight import (_FALSE, check_sample_step, clear_run, coarse_blocker,
+                            exact_blocker, kernel_array, blocked_square, NO_CLEAR_RUN,
+                            sampled_clear, segment_cost_within, segments_clear, touches)
 
 __all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OptimalProgramme',
            'OPTIMAL_WORK_CAP', 'WORK_PER_POP', 'WORK_PER_TEST']
@@ -91,7 +91,6 @@ _DONE, _CAPPED, _STOPPED = 0, 1, 2
 # literal and compile the callee once more.
 _ZERO = np.int64(0)
 _ONE = np.int64(1)
-_FALSE = np.bool_(False)
 
 
 # ---------------------------------------------------------------------------
