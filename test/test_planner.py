@@ -560,6 +560,24 @@ def test_a_cold_warm_up_shares_the_compiling_with_a_helper_and_leaves_nothing_to
                for name in names)
 
 
+def test_a_failed_warm_up_helper_is_reported_and_this_process_compiles_its_share(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip('the helper needs two cores')
+    broken = "jit._HELPER_SCRIPT = 'raise SystemExit(3)'\njit.warm_up()"
+    script = _NOTHING_LEFT_TO_COMPILE.replace('jit.warm_up()', broken, 1)
+    env = {**os.environ, 'NUMBA_CACHE_DIR': str(tmp_path)}
+    env.pop('AACO_WARM_UP_HELPER', None)
+    out = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                         timeout=600, env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert 'the warm-up helper process failed (exit code 3)' in out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
+
+
 def test_sampled_smoothing_keeps_collinear_waypoints_its_test_needs():
     # Found by the slow property run: (8, 0) -> (2, 0) -> (1, 0) passes the sampled test
     # at step 2, but the merged (8, 0) -> (1, 0) samples rows 8, 6, 4, 2 and 1 only, and

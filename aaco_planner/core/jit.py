@@ -169,10 +169,15 @@ def warm_up() -> float:
             if helper is not None:
                 _helper_used = True
                 try:
-                    helper.wait(timeout=_HELPER_TIMEOUT_S)
+                    code = helper.wait(timeout=_HELPER_TIMEOUT_S)
                 except subprocess.TimeoutExpired:
                     helper.kill()
                     helper.wait()
+                    code = f'none: stopped after {_HELPER_TIMEOUT_S:g} s'
+                if code != 0:
+                    warnings.warn(f'aaco_planner: the warm-up helper process failed (exit '
+                                  f'code {code}); its kernels are compiled in this process',
+                                  RuntimeWarning, stacklevel=2)
             # Loaded from the cache the helper filled; compiled here if it failed.
             for function in deferred:
                 function()
