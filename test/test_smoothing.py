@@ -304,7 +304,15 @@ def test_equals_oracle_in_batches():
 # Optimal: a brute-force programme over all pairs, on any length
 
 
-def brute_optimal(blocked, path, mode='exact', step=0.5, cell_cost=None, cost_weight=0.0):
+def _must_be_free(path, i, j, cell_cost, free_span):
+    """Pairs that must be cost-free: longer than free_span, between two cost-free points."""
+    point_free = cell_cost[path[:, 0], path[:, 1]] == 0.0
+    far = np.hypot(*(path[i] - path[j]).T.astype(np.float64)) > free_span
+    return point_free[i] & point_free[j] & far
+
+
+def brute_optimal(blocked, path, mode='exact', step=0.5, cell_cost=None, cost_weight=0.0,
+                  free_span=math.inf):
     """Return (chain indices, weight) of the lightest visible chain, all pairs tested."""
     path = smoothing._dedupe(path)
     n = len(path)
@@ -316,6 +324,10 @@ def brute_optimal(blocked, path, mode='exact', step=0.5, cell_cost=None, cost_we
     weight = np.hypot(*(path[i] - path[j]).T.astype(np.float64))
     if cost_weight > 0:
         weight = weight + cost_weight * segments_cost(cell_cost, path[i], path[j])
+        # The rule: a long segment between cost-free points must touch no costly cell.
+        must = _must_be_free(path, i, j, cell_cost, free_span)
+        free_visible = segments_clear(blocked | (cell_cost > 0), path[i], path[j])
+        visible = np.where(must, free_visible, visible)
     table = np.full((n, n), np.inf)
     table[i, j] = np.where(visible | (j == i + 1), weight, np.inf)
     best = np.full(n, np.inf)
@@ -520,16 +532,22 @@ def test_cost_weight_zero_is_length_only(shortcut, mode):
                                           cost_weight=0.0), plain)
 
 
-def reference_cost_greedy(blocked, path, cost, weight):
+def reference_cost_greedy(blocked, path, cost, weight, free_span=math.inf):
     path = smoothing._dedupe(path)
     n = len(path)
     steps = np.hypot(*np.diff(path, axis=0).T.astype(float)) + \
         weight * segments_cost(cost, path[:-1], path[1:])
     raw = np.concatenate([[0.0], np.cumsum(steps)])
+    costly = blocked | (cost > 0)
     kept, i = [0], 0
     while i < n - 1:
         nxt = i + 1
         for j in range(n - 1, i + 1, -1):
+            if _must_be_free(path, np.array([i]), np.array([j]), cost, free_span)[0]:
+                if segment_is_clear(costly, path[i], path[j]):
+                    nxt = j
+                    break
+                continue
             if not segment_is_clear(blocked, path[i], path[j]):
                 continue
             along = segments_cost(cost, [path[i]], [path[j]])[0]
@@ -552,6 +570,60 @@ def _cost_layer(blocked, rng):
             shifted = padded[2 + dr:2 + dr + blocked.shape[0], 2 + dc:2 + dc + blocked.shape[1]]
             near = np.maximum(near, shifted * (0.9 - 0.3 * max(abs(dr), abs(dc))))
     return np.clip(near + 0.05 * rng.random(blocked.shape), 0, 0.99).astype(np.float32)
+
+
+def _band_layer(blocked):
+    """Cost only near blocked cells (an inflation band), cost-free elsewhere."""
+    near = np.zeros(blocked.shape, dtype=np.float32)
+    padded = np.pad(blocked, 2)
+    for dr in range(-2, 3):
+        for dc in range(-2, 3):
+            shifted = padded[2 + dr:2 + dr + blocked.shape[0], 2 + dc:2 + dc + blocked.shape[1]]
+            near = np.maximum(near, shifted * (0.9 - 0.4 * max(abs(dr), abs(dc))))
+    return near
+
+
+# Sparse obstacles: their cost bands leave cost-free space between, where the rule bites.
+BAND_CASES = _cases(40, seed=11, size=40, density=0.02) + _long_walks(2, seed=4, density=0.03)
+
+
+@pytest.mark.parametrize('free_span', [0.0, 3.0, 8.0, math.inf])
+@pytest.mark.parametrize('shortcut', ['greedy', 'optimal'])
+def test_cost_aware_shortcuts_follow_the_free_span_rule(shortcut, free_span):
+    weight = 2.0
+    bites = 0
+    for blocked, path in BAND_CASES:
+        cost = _band_layer(blocked)
+        path = smoothing._dedupe(path)
+        kw = dict(shortcut=shortcut, cell_cost=cost, cost_weight=weight)
+        out = smooth_path(blocked, path, free_span_cells=free_span, **kw)
+        assert is_subsequence(out, path) and path_is_clear(blocked, out)
+        if shortcut == 'greedy':
+            assert np.array_equal(out, reference_cost_greedy(blocked, path, cost, weight,
+                                                             free_span))
+        else:
+            _, best = brute_optimal(blocked, path, cell_cost=cost, cost_weight=weight,
+                                    free_span=free_span)
+            got = path_length(out) + weight * float(segments_cost(cost, out[:-1], out[1:]).sum())
+            assert got == pytest.approx(best, rel=1e-9, abs=1e-9)
+        weighed = smooth_path(blocked, path, free_span_cells=math.inf, **kw)
+        bites += int(not np.array_equal(out, weighed))
+    # The cases exercise the rule: it changes some results (none when every shortcut is weighed).
+    assert (bites >= 3) if math.isfinite(free_span) else (bites == 0)
+
+
+def test_free_span_refuses_a_cheap_cut_across_a_band():
+    # Across the band costs little at this weight: weighed, the shortcut is taken; under
+    # the rule (the default) a long shortcut between cost-free points must be cost-free.
+    blocked, path, cost = _band_case()
+    weighed = smooth_path(blocked, path, shortcut='optimal', cell_cost=cost, cost_weight=0.01,
+                          free_span_cells=math.inf)
+    assert weighed.tolist() == [[0, 0], [29, 29]]
+    ruled = smooth_path(blocked, path, shortcut='optimal', cell_cost=cost, cost_weight=0.01)
+    assert len(ruled) > 2
+    assert float(segments_cost(cost, ruled[:-1], ruled[1:]).sum()) == 0.0
+    with pytest.raises(ValueError, match='free_span_cells'):
+        smooth_path(blocked, path, cell_cost=cost, cost_weight=1.0, free_span_cells=-1.0)
 
 
 @pytest.mark.parametrize('weight', [0.5, 4.0])
@@ -651,9 +723,12 @@ def test_batch_cost_refusals_are_not_shared():
     blocked, q, cost = _band_case()
     loop = [(r, 15) for r in range(1, 21)] + [(r, 15) for r in range(19, 0, -1)]
     k = np.concatenate([q[:16], np.array(loop), q[15:]])
-    alone = [smooth_path(blocked, p, cell_cost=cost, cost_weight=1.0) for p in (q, k)]
+    # Every shortcut weighed (free_span inf): a long one between cost-free points may
+    # cross the band when that weighs less.
+    kw = dict(cell_cost=cost, cost_weight=1.0, free_span_cells=math.inf)
+    alone = [smooth_path(blocked, p, **kw) for p in (q, k)]
     assert len(alone[0]) > 2 and alone[1].tolist()[:2] != alone[0].tolist()[:2]
-    batch = smooth_paths(blocked, [q, k], cell_cost=cost, cost_weight=1.0)
+    batch = smooth_paths(blocked, [q, k], **kw)
     assert [b.tolist() for b in batch] == [a.tolist() for a in alone]
 
 

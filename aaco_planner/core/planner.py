@@ -374,6 +374,7 @@ class Planner:
         self.raw_grid = self._checked_raw(raw_grid)
         self._free_padded: NDArray[np.uint8] | None = None
         self._cost_run: NDArray[np.uint8] | None = None
+        self._costly_cells: NDArray[np.bool_] | None = None
         self.cache = ReplanCache(replan_cache_mb)
         # Plans may run on several threads at once; the cache is shared.
         self._cache_lock = threading.Lock()
@@ -392,6 +393,12 @@ class Planner:
         if self._cost_run is None:
             self._cost_run = clear_run(self.grid.blocked, self.grid.cost)
         return self._cost_run
+
+    def costly_cells(self) -> NDArray[np.bool_]:
+        """Return where the full-resolution grid is blocked or has cost (made once)."""
+        if self._costly_cells is None:
+            self._costly_cells = self.cost_run() == 0
+        return self._costly_cells
 
     def _checked_raw(self, raw_grid: GridMap | None) -> GridMap | None:
         if raw_grid is None:
@@ -685,10 +692,11 @@ class Planner:
             raws = [raw for raw, _, _ in candidates]
             # The cost walks jump across cost-free cells (the run made once per map).
             run = self.cost_run() if weight > 0.0 and factor == 1 else None
+            costly = self.costly_cells() if run is not None else None
             smoothed_all, fell_back = smooth_paths(
                 pgrid.blocked, raws, config.smoothing, config.los_sample_step, 'greedy',
                 cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
-                return_fallback=True, cost_run=run)
+                return_fallback=True, cost_run=run, costly_cells=costly)
             if config.shortcut == 'optimal':
                 # Optimal shortcutting costs tens of ms a long path: rank the colony's
                 # candidates by their greedy-smoothed length (J), then smooth the guide
@@ -710,7 +718,7 @@ class Planner:
                     'optimal', cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
                     return_fallback=True,
                     programme=state.programme if backwards else None,
-                    return_programmes=True, cost_run=run)
+                    return_programmes=True, cost_run=run, costly_cells=costly)
                 if backwards:
                     smoothed_all[0] = smoothed_all[0][::-1]
                     if programmes[0] is not None:

@@ -14,7 +14,12 @@ segment as ``length + cost_weight * integral of the cost along it`` (see
 :func:`~aaco_planner.core.line_of_sight.segments_cost`).  Optimal then
 minimises the chain's total weight; greedy takes the farthest visible point
 whose segment weighs no more than the raw sub-path it replaces, so a
-collision-free shortcut across a high-cost band is refused.  With
+collision-free shortcut across a high-cost band is refused.  Both keep one
+rule besides (exact test only): a shortcut longer than
+:data:`FREE_SPAN_CELLS` between two cost-free points must touch no costly
+cell, so it never cuts into a band the path went around, and it weighs
+exactly its length.  Without the rule the optimal search weighs every chord
+across the band at each corner (10-17 times the tests of length-only).  With
 ``cost_weight = 0`` both are exactly the length-only rules.
 
 Optimal shortcutting is a dynamic programme over the points in order.  For
@@ -57,7 +62,7 @@ from .line_of_sight import (_FALSE, check_sample_step, clear_run, coarse_blocker
                             sampled_clear, segment_cost_within, segments_clear, touches)
 
 __all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OptimalProgramme',
-           'OPTIMAL_WORK_CAP', 'WORK_PER_POP', 'WORK_PER_TEST']
+           'OPTIMAL_WORK_CAP', 'WORK_PER_POP', 'WORK_PER_TEST', 'FREE_SPAN_CELLS']
 
 #: Work units one path's optimal shortcutting may spend before it falls back to
 #: greedy: one per candidate pair scanned or heaped, :data:`WORK_PER_POP` per
@@ -66,6 +71,13 @@ __all__ = ['smooth_path', 'smooth_paths', 'path_is_clear', 'OptimalProgramme',
 #: 2-core machine, so 0.75-1.5 s; 1600-1800-point warehouse paths spend
 #: 3-6 million, a 12000-point random walk on a 90 x 90 map 80 million.
 OPTIMAL_WORK_CAP = 50_000_000
+#: With costs, an optimal shortcut longer than this [cells] between two
+#: cost-free points must itself be cost-free (touch no blocked or costly
+#: cell); shorter ones, and those from or to a point with cost, are weighed.
+#: So a shortcut never cuts into a cost band the path went around, and the
+#: search need not weigh the many chords that would (measured in
+#: ``benchmarks/results/costaware.md``).
+FREE_SPAN_CELLS = 16.0
 #: Work units charged per line-of-sight test run.
 WORK_PER_TEST = 64
 #: Work units charged per candidate taken off the heap.
@@ -91,6 +103,7 @@ _DONE, _CAPPED, _STOPPED = 0, 1, 2
 # literal and compile the callee once more.
 _ZERO = np.int64(0)
 _ONE = np.int64(1)
+_TWO = np.int64(2)
 
 
 # ---------------------------------------------------------------------------
@@ -129,18 +142,18 @@ def _memo_slot(memo, key):
 
 
 @kernel
-def _witness(blocked, witness, wi, wj, row, col):
+def _witness(blocked, witness, wi, wj, row, col, kind):
     # The largest blocked square around a blocking cell, into witness rows wi and wj.
     half = blocked_square(blocked, row, col, _WITNESS_MAX_HALF)
     for w in (wi, wj):
-        witness[w, 0] = 1
+        witness[w, 0] = kind
         witness[w, 1] = row
         witness[w, 2] = col
         witness[w, 3] = half
 
 
 @kernel
-def _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj, r0, c0, r1, c1):
+def _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj, r0, c0, r1, c1, kind):
     """
     Return the line-of-sight verdict of one segment.
 
@@ -149,11 +162,13 @@ def _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj, r0, c0, r1
     row, col, half``): a segment touching one is blocked, at the cost of one
     integer test.  Then the memo, then coarse samples, then the exact walk; a
     blocker found becomes both witnesses.  Sampled mode uses the memo only.
+    ``kind`` is the witness kind ``blocked`` is: 1 the map's blocked cells, 2
+    blocked or costly cells (a cost-free test); a test of kind k heeds
+    witnesses of kinds 1..k (a blocked square is also blocked or costly).
     """
     if not sampled:
         for w in (wi, wj):
-            if witness[w, 0] == 1 and touches(r0, c0, r1, c1, witness[w, 1], witness[w, 2],
-                                              witness[w, 3]):
+            if _witnessed(witness, w, r0, c0, r1, c1, kind):
                 return False
     height, width = blocked.shape
     # Keys pack both cells in 62 bits; grids of 2**31 cells or more go without the memo.
@@ -176,7 +191,7 @@ def _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj, r0, c0, r1
             found, row, col = exact_blocker(blocked, r0, c0, r1, c1)
         ok = not found
         if found and 0 <= row < height and 0 <= col < width:
-            _witness(blocked, witness, wi, wj, row, col)
+            _witness(blocked, witness, wi, wj, row, col, kind)
     if inside:
         memo[slot] = (key << 1) | (1 if ok else 0)
     return ok
@@ -195,7 +210,7 @@ def _weight(blocked, cell_cost, runs, cost_weight, use_cost, work, r0, c0, r1, c
 
 @kernel
 def _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost, points, lo, hi,
-            memo, work, stop_flag, keep, donors, raw, witness):
+            memo, work, stop_flag, keep, donors, raw, witness, free, memo_free, free_span):
     """
     Greedy shortcuts of ``points[lo:hi]`` into ``keep``; return _DONE or _STOPPED.
 
@@ -206,7 +221,10 @@ def _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost
     the rest of the donor's chain is copied.  And an anchor among the shared
     first points that the donor kept, whose next kept point lies among the
     shared last points, jumps there: the points beyond are the donor's, all
-    refused (length-only; with costs the sub-paths replaced differ).
+    refused (length-only; with costs the sub-paths replaced differ).  With
+    costs, a shortcut longer than ``free_span`` between two cost-free points
+    must be cost-free (tested on ``free``), as in :func:`_optimal`; it then
+    weighs no more than the sub-path it replaces.
     """
     n = hi - lo
     # raw[k]: weight of the raw path from point 0 to point k.  The witnesses
@@ -219,6 +237,7 @@ def _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost
                                           points[a, 0], points[a, 1], points[a + 1, 0],
                                           points[a + 1, 1])
     keep[lo] = True
+    span2 = free_span * free_span
     i = 0
     while i < n - 1:
         # A donor that kept this anchor among the shared first points: its next
@@ -240,6 +259,7 @@ def _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost
         f0_seen = f0 > d_lo + i + 1
         nxt = i + 1
         a = lo + i
+        free_a = use_cost and cell_cost[points[a, 0], points[a, 1]] == 0.0
         for j in range(n - 1, i + 1, -1):
             if f0 >= 0 and (j >= n - last or j < first):
                 twin = d_hi - (n - j) if j >= n - last else d_lo + j
@@ -253,8 +273,17 @@ def _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost
                 _fill(keep, a, hi)
                 return _STOPPED
             b = lo + j
+            d_row = float(points[a, 0] - points[b, 0])
+            d_col = float(points[a, 1] - points[b, 1])
+            if free_a and cell_cost[points[b, 0], points[b, 1]] == 0.0 and \
+                    d_row * d_row + d_col * d_col > span2:
+                if not _clear(free, sampled, step_cells, memo_free, work, witness, _ZERO, _ONE,
+                              points[a, 0], points[a, 1], points[b, 0], points[b, 1], _TWO):
+                    continue
+                nxt = j
+                break
             if not _clear(blocked, sampled, step_cells, memo, work, witness, _ZERO, _ONE,
-                          points[a, 0], points[a, 1], points[b, 0], points[b, 1]):
+                          points[a, 0], points[a, 1], points[b, 0], points[b, 1], _ONE):
                 continue
             if use_cost:
                 # The cost walk stops once the shortcut is dearer than the sub-path.
@@ -277,18 +306,18 @@ def _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost
 
 
 @kernel
-def _witnessed(witness, w, r0, c0, r1, c1):
-    # True when witness row w holds a blocked square the segment touches.
-    return witness[w, 0] == 1 and touches(r0, c0, r1, c1, witness[w, 1], witness[w, 2],
-                                          witness[w, 3])
+def _witnessed(witness, w, r0, c0, r1, c1, kind):
+    # True when witness row w holds a square of kind 1..kind the segment touches.
+    return 1 <= witness[w, 0] <= kind and touches(r0, c0, r1, c1, witness[w, 1],
+                                                  witness[w, 2], witness[w, 3])
 
 
 @kernel
-def _shadowed(boxes, block, r, c, witness, w):
+def _shadowed(boxes, block, r, c, witness, w, kind):
     # The segments from (r, c) to the box's four corners all touch the witness
     # square: the set of points whose segment from (r, c) touches a convex set
     # is convex, so every point of the box is refused.
-    if witness[w, 0] != 1:
+    if not 1 <= witness[w, 0] <= kind:
         return False
     for row in (boxes[block, 0], boxes[block, 1]):
         for col in (boxes[block, 2], boxes[block, 3]):
@@ -308,8 +337,8 @@ def _costed_total(blocked, sampled, step_cells, cell_cost, runs, cost_weight, me
     exact line of sight is walked only for one that would win.  Coarse samples
     go first: they find blockers deep inside obstacles, which make big witnesses.
     """
-    if not sampled and (_witnessed(witness, wi, r0, c0, r1, c1)
-                        or _witnessed(witness, wj, r0, c0, r1, c1)):
+    if not sampled and (_witnessed(witness, wi, r0, c0, r1, c1, _ONE)
+                        or _witnessed(witness, wj, r0, c0, r1, c1, _ONE)):
         return np.inf
     length = np.hypot(float(r0 - r1), float(c0 - c1))
     limit = (incumbent - best_i - length) / cost_weight
@@ -325,11 +354,11 @@ def _costed_total(blocked, sampled, step_cells, cell_cost, runs, cost_weight, me
         found = row >= 0
     if found:
         if 0 <= row < blocked.shape[0] and 0 <= col < blocked.shape[1]:
-            _witness(blocked, witness, wi, wj, row, col)
+            _witness(blocked, witness, wi, wj, row, col, _ONE)
         return np.inf
     total = best_i + (length + cost_weight * cost)
     if total < incumbent and _clear(blocked, sampled, step_cells, memo, work, witness, wi, wj,
-                                    r0, c0, r1, c1):
+                                    r0, c0, r1, c1, _ONE):
         return total
     return np.inf
 
@@ -357,7 +386,8 @@ def _heap_sift_down(keys, ids, start, size):
 @kernel
 def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost, points, lo, hi,
              memo, work, work_cap, stop_flag, keep, best_all, parent_all, donor_lo, shared,
-             witness_all, twin_hi, shared_last, heap_keys, heap_ids, witness, boxes):
+             witness_all, twin_hi, shared_last, heap_keys, heap_ids, witness, boxes, free,
+             memo_free, steps, free_span):
     """
     Lightest chain of mutually visible points of ``points[lo:hi]`` into ``keep``.
 
@@ -366,9 +396,15 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
     ``j`` depends only on points ``0..j``: the first ``shared`` points, equal
     to those of a path already done at ``donor_lo``, take its results.  The
     results stay in ``best_all[lo:hi]`` and ``parent_all[lo:hi]``, the
-    witnesses in ``witness_all[lo:hi]``.  Witnesses are blocked squares, good
-    for any segment: the shared first points and the ``shared_last`` last
-    points (equal to those ending at ``twin_hi``) start with their twins'.
+    witnesses in ``witness_all[lo:hi]``.  Witnesses are squares of kind 1
+    (blocked) or 2 (blocked or costly), good for any segment: the shared first
+    points and the ``shared_last`` last points (equal to those ending at
+    ``twin_hi``) start with their twins'.
+
+    With costs, a segment longer than ``free_span`` cells between two
+    cost-free points (``steps[k]``: the points with cost before point k) must
+    be cost-free too: it is tested on ``free`` (blocked or costly cells, memo
+    ``memo_free``) and weighs its length.  Other segments are weighed.
     """
     n = hi - lo
     best = best_all[lo:hi]
@@ -391,6 +427,12 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
             boxes[block, 1] = max(boxes[block, 1], points[k, 0])
             boxes[block, 2] = min(boxes[block, 2], points[k, 1])
             boxes[block, 3] = max(boxes[block, 3], points[k, 1])
+    steps[0] = 0
+    if use_cost:
+        for k in range(n):
+            costly = cell_cost[points[lo + k, 0], points[lo + k, 1]] > 0.0
+            steps[k + 1] = steps[k] + (1 if costly else 0)
+    span2 = free_span * free_span
     best[0] = 0.0
     parent[0] = 0
     if shared > 1:
@@ -415,10 +457,17 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
             i_lo = block * _BLOCK
             i_hi = min(i_lo + _BLOCK, j - 1)
             # A witness whose shadow (convex, seen from P_j) holds the block's whole
-            # box refuses all of its points at once.
-            if not sampled and (_shadowed(boxes, block, rb, cb, witness, n)
-                                or _shadowed(boxes, block, rb, cb, witness, i_lo)
-                                or _shadowed(boxes, block, rb, cb, witness, i_hi - 1)):
+            # box refuses all of its points at once.  Kind 2 squares count when every
+            # segment from the block must be cost-free.
+            kind = _ONE
+            if use_cost and steps[j] == steps[j + 1] and steps[i_lo] == steps[i_hi]:
+                far_r = max(boxes[block, 0] - rb, rb - boxes[block, 1], 0)
+                far_c = max(boxes[block, 2] - cb, cb - boxes[block, 3], 0)
+                if float(far_r * far_r + far_c * far_c) > span2:
+                    kind = _TWO
+            if not sampled and (_shadowed(boxes, block, rb, cb, witness, n, kind)
+                                or _shadowed(boxes, block, rb, cb, witness, i_lo, kind)
+                                or _shadowed(boxes, block, rb, cb, witness, i_hi - 1, kind)):
                 continue
             for i in range(i_lo, i_hi):
                 a = lo + i
@@ -431,9 +480,14 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
                 if d_row * d_row + d_col * d_col > gap * gap * (1.0 + 1e-9) + 1e-9:
                     continue
                 # Refused by a witness: invisible, no need to order it.
-                if not sampled and (_witnessed(witness, i, points[a, 0], points[a, 1], rb, cb)
+                kind = _ONE
+                if use_cost and steps[j] == steps[j + 1] and steps[i] == steps[i + 1] and \
+                        d_row * d_row + d_col * d_col > span2:
+                    kind = _TWO
+                if not sampled and (_witnessed(witness, i, points[a, 0], points[a, 1], rb, cb,
+                                               kind)
                                     or _witnessed(witness, n, points[a, 0], points[a, 1], rb,
-                                                  cb)):
+                                                  cb, kind)):
                     continue
                 bound = best[i] + np.hypot(d_row, d_col)
                 # Length-only, a tie with j - 1 goes to the earlier point (an argmin's).
@@ -458,7 +512,17 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
             _heap_sift_down(heap_keys, heap_ids, _ZERO, size)
             before = work[0]
             a = lo + i
-            if use_cost:
+            d_row = float(points[a, 0] - rb)
+            d_col = float(points[a, 1] - cb)
+            if use_cost and steps[j] == steps[j + 1] and steps[i] == steps[i + 1] and \
+                    d_row * d_row + d_col * d_col > span2:
+                # Must be cost-free: then it weighs exactly its length, the bound.
+                visible = _clear(free, sampled, step_cells, memo_free, work, witness, i, n,
+                                 points[a, 0], points[a, 1], rb, cb, _TWO)
+                if visible:
+                    incumbent = bound
+                    chosen = i
+            elif use_cost:
                 total = _costed_total(blocked, sampled, step_cells, cell_cost, runs, cost_weight,
                                       memo, work, witness, i, n, best[i], points[a, 0],
                                       points[a, 1], rb, cb, incumbent)
@@ -467,7 +531,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
                     incumbent = total
                     chosen = i
             elif _clear(blocked, sampled, step_cells, memo, work, witness, i, n, points[a, 0],
-                        points[a, 1], rb, cb):
+                        points[a, 1], rb, cb, _ONE):
                 visible = True
                 # Cheapest first and exact weights: the first visible one is optimal.
                 incumbent = bound
@@ -512,7 +576,8 @@ def _common_run(points, lo_a, hi_a, lo_b, hi_b, from_end):
 
 @kernel
 def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, optimal, points,
-                offsets, given, work_cap, stop_flag, memo, keep, fell_back, floats, ints, rows):
+                offsets, given, work_cap, stop_flag, memo, keep, fell_back, floats, ints, rows,
+                free, memo_free, free_span):
     """
     Smooth every path ``points[offsets[p]:offsets[p + 1]]``; mark kept points in ``keep``.
 
@@ -528,7 +593,7 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, opti
     longest = (floats.shape[0] - total) // 2
     # Scratch from the caller (one allocation each, fewer kernels to compile):
     # floats = best | raw | heap keys; ints = parent | heap ids | work | finished,
-    # has_witnesses | donors (_DONORS x 4); rows = witnesses of all points |
+    # has_witnesses | donors (_DONORS x 4) | costly steps; rows = witnesses of all points |
     # of one path (longest + 1) | greedy's 2 | boxes.
     best_all = floats[:total]
     raw = floats[total:total + longest]
@@ -539,7 +604,9 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, opti
     work[0] = 0
     finished = ints[total + longest + 1:total + longest + 1 + count]
     has_witnesses = ints[total + longest + 1 + count:total + longest + 1 + 2 * count]
-    donors = ints[total + longest + 1 + 2 * count:].reshape((_DONORS, 4))
+    d0 = total + longest + 1 + 2 * count
+    donors = ints[d0:d0 + 4 * _DONORS].reshape((_DONORS, 4))
+    steps = ints[d0 + 4 * _DONORS:]     # longest + 1
     for k in range(finished.shape[0]):
         finished[k] = 1 if k < given else 0
         has_witnesses[k] = 1 if k < given else 0
@@ -573,7 +640,8 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, opti
             status = _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost,
                               points, lo, hi, memo, work, work_cap, stop_flag, keep, best_all,
                               parent_all, donor_lo, shared, witness_all, twin_hi, shared_last,
-                              heap_keys, heap_ids, witness_path, boxes)
+                              heap_keys, heap_ids, witness_path, boxes, free, memo_free, steps,
+                              free_span)
             has_witnesses[p] = 1
             if status == _DONE:
                 finished[p] = 1
@@ -593,7 +661,7 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, opti
                     used += 1
         status = _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost,
                          points, lo, hi, memo, work, stop_flag, keep, donors[:used], raw,
-                         witness_greedy)
+                         witness_greedy, free, memo_free, free_span)
         if status == _DONE:
             finished[p] = 2
     return work[0]
@@ -642,7 +710,8 @@ def _memo_size(total_points: int) -> int:
 def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact',
                 step_cells: float = 0.5, shortcut: str = 'greedy', *,
                 cell_cost: NDArray[np.floating] | None = None, cost_weight: float = 0.0,
-                stop=None, return_fallback: bool = False, work_cap: int | None = None):
+                stop=None, return_fallback: bool = False, work_cap: int | None = None,
+                free_span_cells: float = FREE_SPAN_CELLS):
     """
     Shortcut a cell path by line of sight.
 
@@ -674,6 +743,10 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
         cap and greedy was used instead.
     work_cap : int, optional
         The work cap of the optimal search; :data:`OPTIMAL_WORK_CAP` if None.
+    free_span_cells : float
+        With costs, a shortcut longer than this [cells] between two cost-free
+        points must touch no costly cell (:data:`FREE_SPAN_CELLS`); ``inf``
+        weighs every shortcut.
 
     Returns
     -------
@@ -690,7 +763,8 @@ def smooth_path(blocked: NDArray[np.bool_], cells: ArrayLike, mode: str = 'exact
     """
     paths, fell_back = smooth_paths(blocked, [cells], mode, step_cells, shortcut,
                                     cell_cost=cell_cost, cost_weight=cost_weight, stop=stop,
-                                    return_fallback=True, work_cap=work_cap)
+                                    return_fallback=True, work_cap=work_cap,
+                                    free_span_cells=free_span_cells)
     return (paths[0], fell_back[0]) if return_fallback else paths[0]
 
 
@@ -700,7 +774,9 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
                  stop=None, return_fallback: bool = False, work_cap: int | None = None,
                  programme: OptimalProgramme | None = None,
                  return_programmes: bool = False,
-                 cost_run: NDArray[np.uint8] | None = None):
+                 cost_run: NDArray[np.uint8] | None = None,
+                 costly_cells: NDArray[np.bool_] | None = None,
+                 free_span_cells: float = FREE_SPAN_CELLS):
     """
     Smooth several paths in one compiled call; see :func:`smooth_path`.
 
@@ -744,13 +820,25 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
                else kernel_array(cost_run, np.uint8))
         if run.shape != blocked.shape:
             raise ValueError(f'cost_run shape {run.shape} differs from the map {blocked.shape}')
+        free = run == 0 if costly_cells is None else kernel_array(costly_cells, np.bool_)
+        if free.shape != blocked.shape:
+            raise ValueError(f'costly_cells shape {free.shape} differs from the map '
+                             f'{blocked.shape}')
+        free_span = float(free_span_cells)
+        if math.isnan(free_span) or free_span < 0.0:
+            raise ValueError(f'free_span_cells must be >= 0, got {free_span_cells}')
+        if mode == 'sampled':
+            # Samples cannot prove a segment cost-free: every one is weighed.
+            free_span = math.inf
     else:
         cost = np.zeros((1, 1), dtype=np.float32)
         run = NO_CLEAR_RUN
+        free = blocked
+        free_span = math.inf
     cap = OPTIMAL_WORK_CAP if work_cap is None else int(work_cap)
     flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
     deduped = [_dedupe(p) for p in paths]
-    key = (mode, float(step), cost_weight, blocked.shape)
+    key = (mode, float(step), cost_weight, blocked.shape, free_span)
     given = 0
     if (shortcut == 'optimal' and programme is not None and programme.key == key
             and len(programme.points) > 2):
@@ -764,10 +852,12 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
     keep = np.zeros(len(points), dtype=bool)
     fell_back = np.zeros(len(deduped), dtype=bool)
     memo = np.full(_memo_size(len(points)), -1, dtype=np.int64)
+    memo_free = (np.full(_memo_size(len(points)), -1, dtype=np.int64)
+                 if math.isfinite(free_span) else np.full(1, -1, dtype=np.int64))
     total, count = len(points), len(deduped)
     longest = int(lengths.max()) if count else 0
     floats = np.empty(total + 2 * longest)
-    ints = np.empty(total + longest + 1 + 2 * count + 4 * _DONORS, dtype=np.int64)
+    ints = np.empty(total + 2 * longest + 2 + 2 * count + 4 * _DONORS, dtype=np.int64)
     rows = np.empty((total + longest + 3 + longest // _BLOCK + 1, 4), dtype=np.int64)
     if given:
         n0 = len(programme.points)
@@ -776,7 +866,7 @@ def smooth_paths(blocked: NDArray[np.bool_], paths: Sequence[ArrayLike], mode: s
         rows[:n0] = programme.witness
     _smooth_all(blocked, mode == 'sampled', step, cost, run, cost_weight, shortcut == 'optimal',
                 points, offsets, np.int64(given), np.int64(cap), flag, memo, keep, fell_back,
-                floats, ints, rows)
+                floats, ints, rows, free, memo_free, free_span)
     out = [deduped[k][keep[offsets[k]:offsets[k + 1]]] for k in range(given, len(deduped))]
     fell = fell_back[given:].tolist()
     result = (out, fell) if return_fallback else out
