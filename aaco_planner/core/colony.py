@@ -539,7 +539,9 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                cell_cost: NDArray[np.floating] | None = None,
                resolution_m: float = 1.0, per_iteration: int = 1,
                pheromone_map: bool = True,
-               scratch: Scratch | None = None) -> ColonyOutcome:
+               scratch: Scratch | None = None,
+               cost_run: NDArray[np.uint8] | None = None,
+               costly_cells: NDArray[np.bool_] | None = None) -> ColonyOutcome:
     """
     Run the colony from ``start`` to ``goal`` (``(row, col)`` cells of the region).
 
@@ -594,6 +596,10 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     per_iteration : int
         How many of each iteration's best distinct paths become candidates
         (1: the iteration-best only).
+    cost_run, costly_cells : ndarray, optional
+        The smoothing's maps of ``blocked`` and ``cell_cost``
+        (:func:`.smoothing.smooth_paths`), kept per map by a planner; made
+        at each scoring when None.
 
     """
     if stop is None:
@@ -602,7 +608,9 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                               guide_cells=guide_cells, stop=own,
                               max_candidates=max_candidates, initial_tau=initial_tau,
                               keep_tau=keep_tau, cell_cost=cell_cost,
-                              resolution_m=resolution_m, per_iteration=per_iteration)
+                              resolution_m=resolution_m, per_iteration=per_iteration,
+                              pheromone_map=pheromone_map, scratch=scratch, cost_run=cost_run,
+                              costly_cells=costly_cells)
     blocked = np.asarray(blocked, dtype=bool)
     height, width = blocked.shape
     heuristic = HEURISTIC_REGISTRY[config.heuristic]
@@ -691,7 +699,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         paths = [cells[offsets[k]:offsets[k + 1]] for k in range(arrived)]
         if score_smoothed and arrived:
             scores = _smoothed_scores(blocked, region, paths, config, score_cache, cell_cost,
-                                      cost_weight, turn_cells)
+                                      cost_weight, turn_cells, cost_run, costly_cells)
         # Evaporation: one factor; the stored values are rescaled only when it gets tiny.
         if config.rho >= 1.0:
             tau.fill(0.0)
@@ -779,7 +787,8 @@ def _smoothed_scores(blocked: NDArray[np.bool_], region: ColonyRegion,
                      paths: list[NDArray[np.int64]], config: PlannerConfig,
                      cache: dict[bytes, float], cell_cost: NDArray[np.floating] | None = None,
                      cost_weight: float = 0.0,
-                     turn_weight_cells: float = 0.0) -> NDArray[np.float64]:
+                     turn_weight_cells: float = 0.0, cost_run=None,
+                     costly_cells=None) -> NDArray[np.float64]:
     """
     Score each path by its greedy-smoothed length (one batch for the new ones).
 
@@ -795,7 +804,9 @@ def _smoothed_scores(blocked: NDArray[np.bool_], region: ColonyRegion,
     if todo:
         smoothed = smooth_paths(blocked, [region.to_cells(p) for p in todo.values()],
                                 config.smoothing, config.los_sample_step, 'greedy',
-                                cell_cost=cell_cost, cost_weight=cost_weight)
+                                cell_cost=cell_cost, cost_weight=cost_weight,
+                                cost_run=cost_run if cost_weight > 0.0 else None,
+                                costly_cells=costly_cells if cost_weight > 0.0 else None)
         for key, points in zip(todo, smoothed):
             cache[key] = (cell_path_objective(points, cell_cost, cost_weight, turn_weight_cells)
                           if weighted else path_length(points))

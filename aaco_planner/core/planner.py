@@ -449,6 +449,12 @@ class Planner:
                     'per_iteration': _WEIGHTED_PER_ITERATION}
         return {'max_candidates': _COLONY_CANDIDATES}
 
+    def _smoothing_maps(self, pgrid: _PlanningGrid) -> dict:
+        """The per-map arrays of the cost-aware smoothing, for a full-resolution plan."""
+        if pgrid.cost_weight > 0.0 and pgrid.factor == 1:
+            return {'cost_run': self.cost_run(), 'costly_cells': self.costly_cells()}
+        return {}
+
     def _weighs(self, config: PlannerConfig) -> bool:
         """Tell whether the plan ranks by J rather than by length alone."""
         return self._cost_weight(config) > 0.0 or config.turn_weight > 0.0
@@ -632,6 +638,7 @@ class Planner:
                                  cell_cost=pgrid.cost,
                                  resolution_m=self.grid.resolution_m * pgrid.factor,
                                  pheromone_map=pheromone, scratch=scratch,
+                                 **self._smoothing_maps(pgrid),
                                  **self._candidate_options(config))
         if warm:
             state.keep_tau(outcome.tau, region)
@@ -691,8 +698,8 @@ class Planner:
         with StopSignal(should_stop) as cancel_only:
             raws = [raw for raw, _, _ in candidates]
             # The cost walks jump across cost-free cells (the run made once per map).
-            run = self.cost_run() if weight > 0.0 and factor == 1 else None
-            costly = self.costly_cells() if run is not None else None
+            maps = self._smoothing_maps(pgrid)
+            run, costly = maps.get('cost_run'), maps.get('costly_cells')
             smoothed_all, fell_back = smooth_paths(
                 pgrid.blocked, raws, config.smoothing, config.los_sample_step, 'greedy',
                 cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
