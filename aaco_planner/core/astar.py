@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from .errors import NoPathError, PlanningCancelledError, PlanningTimeoutError
 from .jit import kernel, register_warm_up
+from .line_of_sight import derived_of_immutable
 from .moves import CONNECTIVITIES, KNIGHT_OFFSETS, move_table, NEIGHBOUR_OFFSETS, path_length
 from .moves import SQRT2, SQRT5, STEP_COSTS, weighted_step
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
@@ -332,11 +333,16 @@ def _padded_cost(cell_cost, cost_weight: float, shape: tuple[int, int],
     cell_cost = np.asarray(cell_cost)
     if cell_cost.shape != shape:
         raise ValueError(f'cell_cost has shape {cell_cost.shape}, the grid {shape}')
-    if not (np.all(cell_cost >= 0.0) and np.all(cell_cost < 1.0)):
-        raise ValueError('cell_cost must lie in [0, 1)')
-    padded = np.zeros((shape[0] + 2 * pad, shape[1] + 2 * pad), dtype=np.float32)
-    padded[pad:pad + shape[0], pad:pad + shape[1]] = cell_cost
-    return padded.ravel(), cost_weight
+
+    def make() -> NDArray[np.float32]:
+        if not (np.all(cell_cost >= 0.0) and np.all(cell_cost < 1.0)):
+            raise ValueError('cell_cost must lie in [0, 1)')
+        padded = np.zeros((shape[0] + 2 * pad, shape[1] + 2 * pad), dtype=np.float32)
+        padded[pad:pad + shape[0], pad:pad + shape[1]] = cell_cost
+        return padded.ravel()
+
+    # A GridMap's layer is immutable: checked and padded once per map (3 ms on 1.7 M cells).
+    return derived_of_immutable(cell_cost, f'padded cost {pad}', make), cost_weight
 
 
 def _stop_context(stop: StopSignal | None, should_stop, deadline):

@@ -383,8 +383,33 @@ def _touched_kernel(r0, c0, r1, c1, out):
 # would make numba compile another specialisation, so it is copied once and the
 # copy reused while the original lives.  Only arrays owning their read-only data
 # are taken as immutable: a read-only view may see its base change.
-_READ_ONLY_COPIES: dict[int, tuple[weakref.ref, np.ndarray]] = {}
-_READ_ONLY_COPIES_MAX = 16
+_DERIVED: dict[tuple[int, str], tuple[weakref.ref, object]] = {}
+_DERIVED_MAX = 16
+
+
+def derived_of_immutable(arr: np.ndarray, tag: str, make):
+    """
+    Return ``make()``, kept while ``arr`` lives when ``arr`` is immutable.
+
+    ``arr`` counts as immutable when it is read-only and owns its data (a
+    GridMap's layers); then the value made once is returned for the same
+    ``tag`` until ``arr`` is collected.  Otherwise ``make()`` runs each time.
+    """
+    if arr.flags.writeable or not arr.flags.owndata or arr.size <= 4096:
+        return make()
+    key = (id(arr), tag)
+    held = _DERIVED.get(key)
+    if held is not None and held[0]() is arr:
+        return held[1]
+    value = make()
+    try:
+        ref = weakref.ref(arr, lambda _ref, key=key: _DERIVED.pop(key, None))
+    except TypeError:
+        return value
+    if len(_DERIVED) >= _DERIVED_MAX:
+        _DERIVED.pop(next(iter(_DERIVED)))
+    _DERIVED[key] = (ref, value)
+    return value
 
 
 def kernel_array(array: ArrayLike, dtype) -> np.ndarray:
@@ -392,20 +417,9 @@ def kernel_array(array: ArrayLike, dtype) -> np.ndarray:
     arr = np.asarray(array)
     if arr.dtype == dtype and arr.flags.c_contiguous and arr.flags.writeable:
         return arr
-    if (arr.dtype == dtype and arr.flags.c_contiguous and arr.flags.owndata and arr.ndim == 2
-            and arr.size > 4096):
-        held = _READ_ONLY_COPIES.get(id(arr))
-        if held is not None and held[0]() is arr:
-            return held[1]
-        copy = np.array(arr, dtype=dtype, order='C', copy=True)
-        try:
-            ref = weakref.ref(arr, lambda _ref, key=id(arr): _READ_ONLY_COPIES.pop(key, None))
-        except TypeError:
-            return copy
-        if len(_READ_ONLY_COPIES) >= _READ_ONLY_COPIES_MAX:
-            _READ_ONLY_COPIES.pop(next(iter(_READ_ONLY_COPIES)))
-        _READ_ONLY_COPIES[id(arr)] = (ref, copy)
-        return copy
+    if arr.dtype == dtype and arr.flags.c_contiguous and arr.ndim == 2:
+        return derived_of_immutable(
+            arr, 'kernel copy', lambda: np.array(arr, dtype=dtype, order='C', copy=True))
     return np.array(arr, dtype=dtype, order='C', copy=True)
 
 

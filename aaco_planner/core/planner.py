@@ -65,8 +65,9 @@ _TRADITIONAL_SWITCHES = ('algorithm', 'astar_init', 'heuristic', 'elite_weight',
                          'stagnation_limit', 'smoothing')
 # Colony paths kept for the final smoothed-length comparison (besides the guide's).
 _COLONY_CANDIDATES = 6
-# With cost_weight or turn_weight: colony candidates kept, and from each iteration.
-_WEIGHTED_CANDIDATES = 16
+# With cost_weight or turn_weight: colony candidates kept, and from each iteration (16
+# found the same J as 8 on the 22 warehouse pairs, and their greedy ranking took longer).
+_WEIGHTED_CANDIDATES = 8
 _WEIGHTED_PER_ITERATION = 4
 # A replan keeps the rest of the last path when its start is this close to it [cells].
 _LAST_PATH_REACH = 3.0
