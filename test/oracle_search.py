@@ -296,7 +296,8 @@ def reference_dijkstra(blocked: np.ndarray, source, *, connectivity: int = 8,
     """
     Return the cheapest cost from ``source`` to every cell, ``inf`` where unreachable.
 
-    A move of length L from a to b costs ``L * (1 + w * (cost[a] + cost[b]) / 2)``;
+    A move of length L from a to b costs ``L * (1 + w * (cost[a] + cost[b]) / 2)``, a
+    knight move the mean over a, b and the two cells it crosses;
     nodes are the free cells inside ``node_mask``; the side and crossed cells
     of a move need only be free, except that with ``crossed_in_mask`` the two
     cells a knight move crosses must be nodes too (the rule of
@@ -331,8 +332,10 @@ def reference_dijkstra(blocked: np.ndarray, source, *, connectivity: int = 8,
                 continue
             step = math.hypot(dr, dc)
             if cell_cost is not None:
-                step *= 1.0 + cost_weight * (float(cell_cost[r, c])
-                                             + float(cell_cost[nr, nc])) / 2.0
+                passed = [(r, c), (nr, nc)]
+                if abs(dr) + abs(dc) == 3:      # a knight move passes its two crossed cells
+                    passed += [(r + a, c + b) for a, b in need]
+                step *= 1.0 + cost_weight * sum(float(cell_cost[p]) for p in passed) / len(passed)
             nd = d + step
             if nd < best.get((nr, nc), math.inf):
                 best[(nr, nc)] = nd
@@ -347,7 +350,14 @@ def path_cost(cells, *, cell_cost: np.ndarray | None = None, cost_weight: float 
     for (r, c), (nr, nc) in zip(cells[:-1].tolist(), cells[1:].tolist()):
         step = math.hypot(nr - r, nc - c)
         if cell_cost is not None:
-            step *= 1.0 + cost_weight * (float(cell_cost[r, c]) + float(cell_cost[nr, nc])) / 2.0
+            passed = [(r, c), (nr, nc)]
+            dr, dc = nr - r, nc - c
+            if abs(dr) + abs(dc) == 3:          # a knight move: its two crossed cells too
+                if abs(dc) == 2:
+                    passed += [(r, c + dc // 2), (r + dr, c + dc // 2)]
+                else:
+                    passed += [(r + dr // 2, c), (r + dr // 2, c + dc)]
+            step *= 1.0 + cost_weight * sum(float(cell_cost[p]) for p in passed) / len(passed)
         total += step
     return total
 

@@ -11,6 +11,9 @@ import pytest
 from aaco_planner.core.astar import astar
 from aaco_planner.core.errors import NoPathError, PlanningCancelledError, PlanningTimeoutError
 from aaco_planner.core.field import cost_to_go, descend
+from aaco_planner.core.line_of_sight import segments_cost
+from aaco_planner.core.moves import KNIGHT_CROSSED, KNIGHT_OFFSETS, NEIGHBOUR_OFFSETS
+from aaco_planner.core.moves import weighted_knight_step, weighted_step
 from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
 from aaco_planner.core.stop import CANCELLED, OUT_OF_TIME, StopSignal
 from oracle_search import path_cost, rasterise16, reference_dijkstra
@@ -474,3 +477,37 @@ def test_a_reused_workspace_gives_the_same_field():
         got = cost_to_go(blocked, (0, 0), connectivity=connectivity, workspace=workspace)
         assert np.array_equal(got, want)
         assert not np.shares_memory(got, workspace.array('field_dist', 1, np.float64))
+
+
+def test_every_move_costs_its_segments_exact_cost_integral():
+    # A move weighs the cost along its segment as the smoothing integrates it: half in
+    # each end cell for straight and diagonal moves, a quarter in each of the four cells
+    # a knight move passes (not just its two ends, which let guides graze cost bands).
+    rng = np.random.default_rng(4)
+    weight = 3.0
+    for _ in range(20):
+        cost = rng.random((5, 5)).astype(np.float32) * 0.99
+        for (dr, dc) in NEIGHBOUR_OFFSETS.tolist():
+            c_a, c_b = float(cost[2, 2]), float(cost[2 + dr, 2 + dc])
+            step = weighted_step(math.hypot(dr, dc), weight, c_a, c_b)
+            along = segments_cost(cost, [(2, 2)], [(2 + dr, 2 + dc)])[0]
+            assert step == pytest.approx(math.hypot(dr, dc) + weight * along, rel=1e-6)
+        for (dr, dc), ((ar, ac), (br, bc)) in zip(KNIGHT_OFFSETS.tolist(),
+                                                  KNIGHT_CROSSED.tolist()):
+            step = weighted_knight_step(weight, float(cost[2, 2]), float(cost[2 + ar, 2 + ac]),
+                                        float(cost[2 + br, 2 + bc]), float(cost[2 + dr, 2 + dc]))
+            along = segments_cost(cost, [(2, 2)], [(2 + dr, 2 + dc)])[0]
+            assert step == pytest.approx(math.sqrt(5) + weight * along, rel=1e-6)
+
+
+def test_a_guide_does_not_graze_a_cost_band_with_knight_moves():
+    # A band of cost beside a straight corridor: knight moves along its edge would pass
+    # its cells; weighed by the cells they pass, the descent keeps off it.
+    blocked = np.zeros((6, 40), dtype=bool)
+    cost = np.zeros((6, 40), dtype=np.float32)
+    cost[3:, :] = 0.5
+    cost[:, :3] = cost[:, 37:] = 0.0
+    field = cost_to_go(blocked, (4, 39), connectivity=16, cell_cost=cost, cost_weight=3.0)
+    cells = descend(field, (4, 0), blocked=blocked, connectivity=16, cell_cost=cost,
+                    cost_weight=3.0)
+    assert np.all(cost[cells[:, 0], cells[:, 1]] == 0.0)

@@ -32,7 +32,7 @@ from .errors import NoPathError, PlanningCancelledError, PlanningTimeoutError
 from .jit import kernel, register_warm_up
 from .line_of_sight import derived_of_immutable
 from .moves import CONNECTIVITIES, KNIGHT_OFFSETS, move_table, NEIGHBOUR_OFFSETS, path_length
-from .moves import SQRT2, SQRT5, STEP_COSTS, weighted_step
+from .moves import SQRT2, SQRT5, STEP_COSTS, weighted_knight_step, weighted_step
 from .stop import CANCELLED, OUT_OF_TIME, StopSignal
 
 __all__ = ['astar', 'path_length', 'CONNECTIVITIES', 'NEIGHBOUR_OFFSETS', 'STEP_COSTS']
@@ -170,7 +170,11 @@ def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
                     or cells[cur + cross_b[m]] == _BLOCKED:
                 continue
             step = lengths[m]
-            if weighted:
+            if weighted and m >= 8:
+                # A knight move weighs the two cells it crosses too (moves.py).
+                step = weighted_knight_step(cost_weight, cost_cur, cost[cur + cross_a[m]],
+                                            cost[cur + cross_b[m]], cost[nxt])
+            elif weighted:
                 step = weighted_step(step, cost_weight, cost_cur, cost[nxt])
             g_new = g_cur + step
             if g_new < g[nxt]:

@@ -131,9 +131,10 @@ CONFIG_FIELDS: tuple[ConfigField, ...] = (
                 'ours: weight of the cost layer (grid.cost, in [0, 1)) in the objective '
                 'J = length + cost_weight * integral of cost ds + turn_weight * turning; a '
                 'step of length L between cells a and b costs L * (1 + cost_weight * '
-                '(cost_a + cost_b) / 2) to the guide and the ants, and smoothing takes a '
-                'shortcut only when it does not raise length + cost_weight * cost; 0 is '
-                'length-only planning (no effect without a cost layer)', 0.0, 1000.0),
+                '(cost_a + cost_b) / 2) to the guide and the ants (a knight move: the mean '
+                'over the four cells it passes), and smoothing takes a shortcut only when it '
+                'does not raise length + cost_weight * cost; 0 is length-only planning (no '
+                'effect without a cost layer)', 0.0, 1000.0),
     ConfigField('turn_weight', float, 0.0,
                 'ours: weight of turning in the objective J [m/rad]: the sum of |heading '
                 'changes| of the smoothed path, which ranks the ants (deposit_length = '

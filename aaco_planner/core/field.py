@@ -31,7 +31,8 @@ from .errors import NoPathError
 from .jit import kernel, register_warm_up
 from .line_of_sight import kernel_array
 from .moves import CONNECTIVITIES, KNIGHT_COSTS, KNIGHT_CROSSED, KNIGHT_OFFSETS, move_table
-from .moves import NEIGHBOUR_OFFSETS, SQRT2, SQRT5, STEP_COSTS, weighted_step
+from .moves import NEIGHBOUR_OFFSETS, SQRT2, SQRT5, STEP_COSTS, weighted_knight_step
+from .moves import weighted_step
 from .scratch import Scratch
 from .stop import StopSignal
 
@@ -42,9 +43,6 @@ _NO_PATH, _GROW = 3, 4
 _BLOCKED, _FREE, _NODE, _DONE = 0, 1, 2, 3
 #: Cells between two reads of the stop flag (a power of two, minus one).
 _POLL_MASK = 1023
-#: A settled diagonal cell makes a knight move redundant when w (c_b - sqrt(5) c_cur) is at
-#: most 2 (sqrt(5) - 2) = 0.472 (see _field_run16); less a margin for float32 rounding.
-_KNIGHT_SLACK = 0.44
 
 
 @kernel
@@ -126,12 +124,10 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
     the targets of the straight and diagonal moves, the side cells of the
     diagonals (free) and the crossed cells of the knight moves (nodes, see
     :func:`cost_to_go`); a knight move's target is read only when both its
-    crossed cells are nodes (and, without a cost layer, the diagonal one not
-    yet settled).  The moves that pass go to a short list, which one loop
+    crossed cells are nodes and the diagonal one is not yet settled.  The moves that pass go to a short list, which one loop
     relaxes.
     """
     weighted = cost_weight > 0.0
-    knight_slack = _KNIGHT_SLACK / cost_weight if weighted else 0.0
     ring_mask = head.size - 1
     capacity = entry_node.size
     targets = np.empty(16, dtype=np.int64)
@@ -191,51 +187,65 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
         if v_se == _NODE and v_s != _BLOCKED and v_e != _BLOCKED:
             targets[k], lengths[k] = down + 1, SQRT2
             k += 1
+        n_straight = k      # the knight moves after these come weighed already
         # Knight moves: (d_row, 2 d_col) crosses (0, d_col) and (d_row, d_col);
         # (2 d_row, d_col) crosses (d_row, 0) and (d_row, d_col).  Both must be nodes.
-        # Without a cost layer a knight move whose diagonal cell b is settled is
-        # skipped: b (settled from this bucket or a lower one, so D_b < D_cur + 1)
-        # has relaxed the target with D_b + 1 < D_cur + sqrt(5) already.  That
-        # skips about half the knight moves (those pointing back at the goal).
-        # With costs the same holds when w (c_b - sqrt(5) c_cur) <= 2 (sqrt(5) - 2)
-        # (whatever the target's cost): in the cost-free aisles, nearly always.
-        if v_nw == _NODE or (weighted and v_nw == _DONE
-                             and cost[up - 1] - SQRT5 * cost_cur > knight_slack):
+        # A knight move whose diagonal cell b is settled is skipped: b (settled from
+        # this bucket or a lower one, so D_b < D_cur + 1) has relaxed the target t, a
+        # straight step away, with D_b + 1 + w (c_b + c_t) / 2, which is below the
+        # knight's D_cur + sqrt(5) (1 + w (c_cur + c_x + c_b + c_t) / 4) whatever the
+        # costs (2 < sqrt(5) and 1/2 < sqrt(5)/4).  That skips about half the knight
+        # moves (those pointing back at the goal).  With costs a knight move weighs
+        # the four cells it passes (weighted_knight_step).
+        if v_nw == _NODE:
             if v_w >= _NODE and cells[up - 2] == _NODE:
-                targets[k], lengths[k] = up - 2, SQRT5
+                targets[k] = up - 2
+                lengths[k] = SQRT5 if not weighted else weighted_knight_step(
+                    cost_weight, cost_cur, cost[cur - 1], cost[up - 1], cost[up - 2])
                 k += 1
             if v_n >= _NODE and cells[up - stride - 1] == _NODE:
-                targets[k], lengths[k] = up - stride - 1, SQRT5
+                targets[k] = up - stride - 1
+                lengths[k] = SQRT5 if not weighted else weighted_knight_step(
+                    cost_weight, cost_cur, cost[up], cost[up - 1], cost[up - stride - 1])
                 k += 1
-        if v_ne == _NODE or (weighted and v_ne == _DONE
-                             and cost[up + 1] - SQRT5 * cost_cur > knight_slack):
+        if v_ne == _NODE:
             if v_e >= _NODE and cells[up + 2] == _NODE:
-                targets[k], lengths[k] = up + 2, SQRT5
+                targets[k] = up + 2
+                lengths[k] = SQRT5 if not weighted else weighted_knight_step(
+                    cost_weight, cost_cur, cost[cur + 1], cost[up + 1], cost[up + 2])
                 k += 1
             if v_n >= _NODE and cells[up - stride + 1] == _NODE:
-                targets[k], lengths[k] = up - stride + 1, SQRT5
+                targets[k] = up - stride + 1
+                lengths[k] = SQRT5 if not weighted else weighted_knight_step(
+                    cost_weight, cost_cur, cost[up], cost[up + 1], cost[up - stride + 1])
                 k += 1
-        if v_sw == _NODE or (weighted and v_sw == _DONE
-                             and cost[down - 1] - SQRT5 * cost_cur > knight_slack):
+        if v_sw == _NODE:
             if v_w >= _NODE and cells[down - 2] == _NODE:
-                targets[k], lengths[k] = down - 2, SQRT5
+                targets[k] = down - 2
+                lengths[k] = SQRT5 if not weighted else weighted_knight_step(
+                    cost_weight, cost_cur, cost[cur - 1], cost[down - 1], cost[down - 2])
                 k += 1
             if v_s >= _NODE and cells[down + stride - 1] == _NODE:
-                targets[k], lengths[k] = down + stride - 1, SQRT5
+                targets[k] = down + stride - 1
+                lengths[k] = SQRT5 if not weighted else weighted_knight_step(
+                    cost_weight, cost_cur, cost[down], cost[down - 1], cost[down + stride - 1])
                 k += 1
-        if v_se == _NODE or (weighted and v_se == _DONE
-                             and cost[down + 1] - SQRT5 * cost_cur > knight_slack):
+        if v_se == _NODE:
             if v_e >= _NODE and cells[down + 2] == _NODE:
-                targets[k], lengths[k] = down + 2, SQRT5
+                targets[k] = down + 2
+                lengths[k] = SQRT5 if not weighted else weighted_knight_step(
+                    cost_weight, cost_cur, cost[cur + 1], cost[down + 1], cost[down + 2])
                 k += 1
             if v_s >= _NODE and cells[down + stride + 1] == _NODE:
-                targets[k], lengths[k] = down + stride + 1, SQRT5
+                targets[k] = down + stride + 1
+                lengths[k] = SQRT5 if not weighted else weighted_knight_step(
+                    cost_weight, cost_cur, cost[down], cost[down + 1], cost[down + stride + 1])
                 k += 1
         d_cur = dist[cur]
         for i in range(k):
             nxt = targets[i]
             step = lengths[i]
-            if weighted:
+            if weighted and i < n_straight:
                 step = weighted_step(step, cost_weight, cost_cur, cost[nxt])
             d_new = d_cur + step
             if d_new < dist[nxt]:
@@ -452,7 +462,10 @@ def _descend_kernel(field, blocked, cost, cost_weight, start_row, start_col,
                                    and np.isfinite(field[br, bc])):
                     continue  # a knight move over cells outside the field's node mask
             step = lengths[m]
-            if weighted:
+            if weighted and m >= 8:
+                step = weighted_knight_step(cost_weight, cost[r, c], cost[ar, ac], cost[br, bc],
+                                            cost[nr, nc])
+            elif weighted:
                 step = weighted_step(step, cost_weight, cost[r, c], cost[nr, nc])
             if step + there < best:
                 best = step + there

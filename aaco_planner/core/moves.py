@@ -9,11 +9,16 @@ cost sqrt(5), each allowed when the two cells it crosses are free, so every
 move passes the exact line-of-sight test.
 
 With a cost layer ``cost`` (a float per cell in [0, 1)) and a weight
-``cost_weight >= 0``, a move from ``a`` to ``b`` of length ``L`` costs
-``L * (1 + cost_weight * (cost[a] + cost[b]) / 2)`` (:func:`weighted_step`, the
-one definition every search and the ants use): symmetric, so a field computed
-from the goal equals the cost of going forward, and never below ``L``, so the
-octile heuristic stays admissible.
+``cost_weight >= 0``, a move of length ``L`` costs ``L * (1 + cost_weight *
+(mean cost of the cells it passes through))``: a straight or diagonal move
+from ``a`` to ``b`` ``L * (1 + cost_weight * (cost[a] + cost[b]) / 2)``
+(:func:`weighted_step`), a knight move the mean of ``a``, its two crossed cells
+and ``b`` (:func:`weighted_knight_step`).  That is the move's exact cost
+integral (its segment spends an equal length in each of those cells, and
+only touches the diagonal's side cells at a corner), the one definition
+every search and the ants use: symmetric, so a field computed from the goal
+equals the cost of going forward, and never below ``L``, so the octile
+heuristic stays admissible.
 
 :func:`move_table` turns the moves into flat-index offsets on a padded grid
 for the compiled kernels.
@@ -30,7 +35,7 @@ from .jit import kernel
 
 __all__ = ['CONNECTIVITIES', 'NEIGHBOUR_OFFSETS', 'STEP_COSTS', 'KNIGHT_OFFSETS',
            'KNIGHT_COSTS', 'KNIGHT_CROSSED', 'SQRT2', 'SQRT5', 'path_length',
-           'move_table', 'weighted_step']
+           'move_table', 'weighted_step', 'weighted_knight_step']
 
 SQRT2 = math.sqrt(2.0)
 SQRT5 = math.sqrt(5.0)
@@ -132,3 +137,10 @@ def move_table(connectivity: int, stride: int) -> tuple[NDArray[np.int64], NDArr
 def weighted_step(length, cost_weight, cost_a, cost_b):
     """Return the cost of a move of ``length`` between cells of costs ``cost_a`` and ``cost_b``."""
     return length * (1.0 + cost_weight * 0.5 * (cost_a + cost_b))
+
+
+@kernel
+def weighted_knight_step(cost_weight, cost_a, cost_crossed_1, cost_crossed_2, cost_b):
+    """Return the cost of a knight move from a cell to one of cost ``cost_b``, over two cells."""
+    return SQRT5 * (1.0 + cost_weight * 0.25 * (cost_a + cost_crossed_1 + cost_crossed_2
+                                                 + cost_b))
