@@ -124,8 +124,8 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
     the targets of the straight and diagonal moves, the side cells of the
     diagonals (free) and the crossed cells of the knight moves (nodes, see
     :func:`cost_to_go`); a knight move's target is read only when both its
-    crossed cells are nodes and the diagonal one is not yet settled.  The moves that pass go to a short list, which one loop
-    relaxes.
+    crossed cells are nodes and the diagonal one is not yet settled.  The
+    moves that pass go to a short list, which one loop relaxes.
     """
     weighted = cost_weight > 0.0
     ring_mask = head.size - 1

@@ -141,6 +141,6 @@ def weighted_step(length, cost_weight, cost_a, cost_b):
 
 @kernel
 def weighted_knight_step(cost_weight, cost_a, cost_crossed_1, cost_crossed_2, cost_b):
-    """Return the cost of a knight move from a cell to one of cost ``cost_b``, over two cells."""
-    return SQRT5 * (1.0 + cost_weight * 0.25 * (cost_a + cost_crossed_1 + cost_crossed_2
-                                                 + cost_b))
+    """Return the cost of a knight move from ``a`` to ``b`` over its two crossed cells."""
+    passed = cost_a + cost_crossed_1 + cost_crossed_2 + cost_b
+    return SQRT5 * (1.0 + cost_weight * 0.25 * passed)

@@ -451,7 +451,7 @@ class Planner:
         return {'max_candidates': _COLONY_CANDIDATES}
 
     def _smoothing_maps(self, pgrid: _PlanningGrid) -> dict:
-        """The per-map arrays of the cost-aware smoothing, for a full-resolution plan."""
+        """Return the per-map arrays of the cost-aware smoothing (full resolution only)."""
         if pgrid.cost_weight > 0.0 and pgrid.factor == 1:
             return {'cost_run': self.cost_run(), 'costly_cells': self.costly_cells()}
         return {}
