@@ -44,6 +44,8 @@ from benchmarks.engine import far_pairs  # noqa: E402
 __all__ = ['costaware_markdown', 'PROFILE', 'SWEEP']
 
 MAP = 'Nav2 warehouse'
+#: A second map, not tuned on: the same profile, to see how the results carry over.
+OTHER_MAP = 'AWS small warehouse'
 ROBOT_RADIUS_M = 0.3
 INFLATION_RADIUS_M = 0.55
 COST_SCALING_FACTOR = 3.0
@@ -61,17 +63,17 @@ TARGET_J_GAIN = 0.01
 RESULTS = REPO / 'benchmarks' / 'results'
 
 
-def load_warehouse() -> tuple[GridMap, GridMap]:
-    """Return the raw Nav2 warehouse and the inflated one carrying the cost layer."""
-    path = suite_real.map_file(suite_real.ROS_MAPS[MAP])  # the bundled copy when missing
+def load_warehouse(name: str = MAP) -> tuple[GridMap, GridMap]:
+    """Return the raw map (the Nav2 warehouse) and the inflated one carrying the cost layer."""
+    path = suite_real.map_file(suite_real.ROS_MAPS[name])  # the bundled copy when missing
     raw = load_map_server_yaml(path).to_grid()
     cost = cost_layer(raw.blocked, raw.resolution_m, ROBOT_RADIUS_M, INFLATION_RADIUS_M,
                       COST_SCALING_FACTOR, raw.cost)
     return raw, inflate(raw.with_cost(cost), ROBOT_RADIUS_M)
 
 
-def _pairs(grid: GridMap, n_random: int) -> list[tuple[str, tuple, tuple]]:
-    case = suite_real.ros_cases_for(grid, suite_real.ROS_MAPS[MAP], MAP)
+def _pairs(grid: GridMap, n_random: int, name: str = MAP) -> list[tuple[str, tuple, tuple]]:
+    case = suite_real.ros_cases_for(grid, suite_real.ROS_MAPS[name], name)
     pairs = [(tag, s, g) for tag, s, g in case['pairs']]
     pairs += [(f'R{k}', s, g) for k, (s, g) in enumerate(far_pairs(grid, n_random, 9))]
     return pairs
@@ -128,17 +130,20 @@ def _sweep(planner: Planner, raw: GridMap, pairs) -> tuple[list[str], list[dict[
         med = {k: statistics.median(r[k] for r in recs)
                for k in ('cost_ratio', 'length_ratio', 'j_gain', 'time_ratio')}
         worst_clear = min(r['clearance_min_m'] for r in recs)
+        big = sum(r['j_gain'] >= TARGET_J_GAIN for r in recs)
         data.append({'cost_weight': cw, 'turn_weight': tw, **med,
-                     'clearance_min_m': worst_clear,
+                     'clearance_min_m': worst_clear, 'j_gain_1pc_pairs': big,
                      'max_length_ratio': max(r['length_ratio'] for r in recs)})
         rows.append([f'{cw:g}', f'{tw:g}', f'{med["cost_ratio"]:.2f}',
                      f'{worst_clear:.3f}', f'{med["length_ratio"]:.3f} '
                      f'(max {data[-1]["max_length_ratio"]:.3f})',
-                     f'{100 * med["j_gain"]:+.2f} %', f'{med["time_ratio"]:.2f}'])
+                     f'{100 * med["j_gain"]:+.2f} % ({big} of {len(recs)})',
+                     f'{med["time_ratio"]:.2f}'])
         print(f'costaware: sweep {cw:g}/{tw:g} done', flush=True)
     header = ['cost_weight', 'turn_weight [m/rad]', 'mean cost / length-only (median)',
               'min clearance [m] (worst)', 'length / length-only (median)',
-              'J below A* + same smoothing (median)', 'time / length-only (median, 1 run)']
+              'J below A* + same smoothing (median; pairs >= 1 %)',
+              'time / length-only (median, 1 run)']
     return md_table(header, rows), data
 
 
@@ -227,6 +232,22 @@ def costaware_markdown(quick: bool,
     lines += ['', f'### Profile cost_weight {PROFILE["cost_weight"]:g}, turn_weight '
                   f'{PROFILE["turn_weight"]:g} m/rad on every pair ({repeats} interleaved '
                   f'repeats)', '']
+    table, data = _profile_table(planner, raw, pairs, repeats)
+    lines += table
+    lines += ['', '### Summary against the targets', ''] + _summary(data)
+    if out_dir is None:
+        out_dir = RESULTS / 'quick' if quick else RESULTS
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figure = _figure(grid, data[0], data[0]['pair'], out_dir / 'costaware.png')
+    lines += ['', f'![length-only and cost-aware, pair {data[0]["pair"]}]({figure.name})']
+    other_lines, other_data = _other_map(n_random, repeats)
+    lines += other_lines
+    return lines, {'sweep': sweep_data, 'pairs': data, 'other_map': other_data}
+
+
+def _profile_table(planner: Planner, raw: GridMap, pairs,
+                   repeats: int) -> tuple[list[str], list[dict[str, Any]]]:
+    """Plan every pair with the profile; return the markdown table and the records."""
     rows, data = [], []
     for tag, start, goal in pairs:
         rec = _measure(planner, raw, start, goal, PROFILE, repeats)
@@ -250,14 +271,25 @@ def costaware_markdown(quick: bool,
               'J parts: length [m] + cost [m] + turn [rad]', 'returned',
               'time cost-aware / length-only [ms]', 'A* + same smoothing [ms]',
               'field / colony / smoothing [ms]']
-    lines += md_table(header, rows)
-    lines += ['', '### Summary against the targets', ''] + _summary(data)
-    if out_dir is None:
-        out_dir = RESULTS / 'quick' if quick else RESULTS
-    out_dir.mkdir(parents=True, exist_ok=True)
-    figure = _figure(grid, data[0], data[0]['pair'], out_dir / 'costaware.png')
-    lines += ['', f'![length-only and cost-aware, pair {data[0]["pair"]}]({figure.name})']
-    return lines, {'sweep': sweep_data, 'pairs': data}
+    return md_table(header, rows), data
+
+
+def _other_map(n_random: int, repeats: int) -> tuple[list[str], list[dict[str, Any]]]:
+    """The profile on a second warehouse the settings were not chosen on."""
+    title = f'### The same profile on another map: {OTHER_MAP} (not tuned on)'
+    if suite_real.map_file(suite_real.ROS_MAPS[OTHER_MAP]) is None:
+        return ['', title, '', f'{OTHER_MAP} map not found: skipped.'], []
+    raw, grid = load_warehouse(OTHER_MAP)
+    planner = Planner(grid, raw_grid=raw)
+    pairs = _pairs(grid, n_random, OTHER_MAP)
+    lines = ['', title, '',
+             f'{grid.height} x {grid.width} cells at {grid.resolution_m} m, the same robot, '
+             f'cost layer and weights; pairs by the same rules ({repeats} interleaved '
+             f'repeats). The targets are set on the Nav2 warehouse; this shows how they '
+             f'carry over.', '']
+    table, data = _profile_table(planner, raw, pairs, repeats)
+    lines += table + ['', '#### Summary', ''] + _summary(data)
+    return lines, data
 
 
 def _summary(data: list[dict[str, Any]]) -> list[str]:
