@@ -16,7 +16,7 @@
     # Keep off racks where the aisle allows it: Nav2's inflation-layer gradient up to
     # 0.55 m from an obstacle, and the cost and turning in the objective
     # (benchmarks/results/costaware.md: mean cost along the path 0-5 % of the length-only
-    # path's, about 2 % longer, about 1.7x the planning time).
+    # path's, about 2 % longer, about 1.25x the planning time).
     inflation_radius: 0.55
     cost_scaling_factor: 3.0
     cost_weight: 3.0
