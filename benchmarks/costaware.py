@@ -275,7 +275,7 @@ def _profile_table(planner: Planner, raw: GridMap, pairs,
 
 
 def _other_map(n_random: int, repeats: int) -> tuple[list[str], list[dict[str, Any]]]:
-    """The profile on a second warehouse the settings were not chosen on."""
+    """Plan the profile on a second warehouse the settings were not chosen on."""
     title = f'### The same profile on another map: {OTHER_MAP} (not tuned on)'
     if suite_real.map_file(suite_real.ROS_MAPS[OTHER_MAP]) is None:
         return ['', title, '', f'{OTHER_MAP} map not found: skipped.'], []
