@@ -561,26 +561,26 @@ def reference_cost_greedy(blocked, path, cost, weight, free_span=math.inf):
     return path[kept]
 
 
-def _cost_layer(blocked, rng):
-    """Cost rising near blocked cells, as an inflation layer would, plus noise."""
+def _near_blocked(blocked, fall):
+    """Cost 0.9 on blocked cells, falling by ``fall`` a cell (chessboard) up to 2 cells out."""
     near = np.zeros(blocked.shape, dtype=np.float32)
     padded = np.pad(blocked, 2)
     for dr in range(-2, 3):
         for dc in range(-2, 3):
             shifted = padded[2 + dr:2 + dr + blocked.shape[0], 2 + dc:2 + dc + blocked.shape[1]]
-            near = np.maximum(near, shifted * (0.9 - 0.3 * max(abs(dr), abs(dc))))
+            near = np.maximum(near, shifted * (0.9 - fall * max(abs(dr), abs(dc))))
+    return near
+
+
+def _cost_layer(blocked, rng):
+    """Cost rising near blocked cells, as an inflation layer would, plus noise."""
+    near = _near_blocked(blocked, 0.3)
     return np.clip(near + 0.05 * rng.random(blocked.shape), 0, 0.99).astype(np.float32)
 
 
 def _band_layer(blocked):
     """Cost only near blocked cells (an inflation band), cost-free elsewhere."""
-    near = np.zeros(blocked.shape, dtype=np.float32)
-    padded = np.pad(blocked, 2)
-    for dr in range(-2, 3):
-        for dc in range(-2, 3):
-            shifted = padded[2 + dr:2 + dr + blocked.shape[0], 2 + dc:2 + dc + blocked.shape[1]]
-            near = np.maximum(near, shifted * (0.9 - 0.4 * max(abs(dr), abs(dc))))
-    return near
+    return _near_blocked(blocked, 0.4)
 
 
 # Sparse obstacles: their cost bands leave cost-free space between, where the rule bites.
