@@ -364,6 +364,14 @@ def _costed_total(blocked, sampled, step_cells, cell_cost, runs, cost_weight, me
 
 
 @kernel
+def _must_be_free(costly_before, i, j, dist2, span2):
+    # The rule of FREE_SPAN_CELLS: a segment longer than the span (squared: span2)
+    # between two points without cost must be cost-free.
+    return (costly_before[j] == costly_before[j + 1] and costly_before[i] == costly_before[i + 1]
+            and dist2 > span2)
+
+
+@kernel
 def _heap_sift_down(keys, ids, start, size):
     # Min-heap on (key, id): ties go to the earlier point, as an argmin would.
     pos = start
@@ -387,7 +395,7 @@ def _heap_sift_down(keys, ids, start, size):
 def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost, points, lo, hi,
              memo, work, work_cap, stop_flag, keep, best_all, parent_all, donor_lo, shared,
              witness_all, twin_hi, shared_last, heap_keys, heap_ids, witness, boxes, free,
-             memo_free, steps, free_span):
+             memo_free, costly_before, free_span):
     """
     Lightest chain of mutually visible points of ``points[lo:hi]`` into ``keep``.
 
@@ -397,14 +405,16 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
     to those of a path already done at ``donor_lo``, take its results.  The
     results stay in ``best_all[lo:hi]`` and ``parent_all[lo:hi]``, the
     witnesses in ``witness_all[lo:hi]``.  Witnesses are squares of kind 1
-    (blocked) or 2 (blocked or costly), good for any segment: the shared first
-    points and the ``shared_last`` last points (equal to those ending at
-    ``twin_hi``) start with their twins'.
+    (blocked cells), good for any segment, or 2 (blocked or costly cells), good
+    for the segments that must be cost-free: the shared first points and the
+    ``shared_last`` last points (equal to those ending at ``twin_hi``) start
+    with their twins'.
 
     With costs, a segment longer than ``free_span`` cells between two
-    cost-free points (``steps[k]``: the points with cost before point k) must
-    be cost-free too: it is tested on ``free`` (blocked or costly cells, memo
-    ``memo_free``) and weighs its length.  Other segments are weighed.
+    cost-free points must be cost-free too (:func:`_must_be_free`): it is
+    tested on ``free`` (blocked or costly cells, memo ``memo_free``) and
+    weighs its length.  Other segments are weighed.  ``costly_before[k]``
+    counts the points with cost before point k.
     """
     n = hi - lo
     best = best_all[lo:hi]
@@ -427,11 +437,11 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
             boxes[block, 1] = max(boxes[block, 1], points[k, 0])
             boxes[block, 2] = min(boxes[block, 2], points[k, 1])
             boxes[block, 3] = max(boxes[block, 3], points[k, 1])
-    steps[0] = 0
+    costly_before[0] = 0
     if use_cost:
         for k in range(n):
             costly = cell_cost[points[lo + k, 0], points[lo + k, 1]] > 0.0
-            steps[k + 1] = steps[k] + (1 if costly else 0)
+            costly_before[k + 1] = costly_before[k] + (1 if costly else 0)
     span2 = free_span * free_span
     best[0] = 0.0
     parent[0] = 0
@@ -460,7 +470,8 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
             # box refuses all of its points at once.  Kind 2 squares count when every
             # segment from the block must be cost-free.
             kind = _ONE
-            if use_cost and steps[j] == steps[j + 1] and steps[i_lo] == steps[i_hi]:
+            if use_cost and costly_before[j] == costly_before[j + 1] \
+                    and costly_before[i_lo] == costly_before[i_hi]:
                 far_r = max(boxes[block, 0] - rb, rb - boxes[block, 1], 0)
                 far_c = max(boxes[block, 2] - cb, cb - boxes[block, 3], 0)
                 if float(far_r * far_r + far_c * far_c) > span2:
@@ -481,8 +492,8 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
                     continue
                 # Refused by a witness: invisible, no need to order it.
                 kind = _ONE
-                if use_cost and steps[j] == steps[j + 1] and steps[i] == steps[i + 1] and \
-                        d_row * d_row + d_col * d_col > span2:
+                if use_cost and _must_be_free(costly_before, i, j,
+                                              d_row * d_row + d_col * d_col, span2):
                     kind = _TWO
                 if not sampled and (_witnessed(witness, i, points[a, 0], points[a, 1], rb, cb,
                                                kind)
@@ -514,8 +525,8 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
             a = lo + i
             d_row = float(points[a, 0] - rb)
             d_col = float(points[a, 1] - cb)
-            if use_cost and steps[j] == steps[j + 1] and steps[i] == steps[i + 1] and \
-                    d_row * d_row + d_col * d_col > span2:
+            if use_cost and _must_be_free(costly_before, i, j, d_row * d_row + d_col * d_col,
+                                          span2):
                 # Must be cost-free: then it weighs exactly its length, the bound.
                 visible = _clear(free, sampled, step_cells, memo_free, work, witness, i, n,
                                  points[a, 0], points[a, 1], rb, cb, _TWO)
@@ -593,7 +604,7 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, opti
     longest = (floats.shape[0] - total) // 2
     # Scratch from the caller (one allocation each, fewer kernels to compile):
     # floats = best | raw | heap keys; ints = parent | heap ids | work | finished,
-    # has_witnesses | donors (_DONORS x 4) | costly steps; rows = witnesses of all points |
+    # has_witnesses | donors (_DONORS x 4) | costly points; rows = witnesses of all points |
     # of one path (longest + 1) | greedy's 2 | boxes.
     best_all = floats[:total]
     raw = floats[total:total + longest]
@@ -606,7 +617,7 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, opti
     has_witnesses = ints[total + longest + 1 + count:total + longest + 1 + 2 * count]
     d0 = total + longest + 1 + 2 * count
     donors = ints[d0:d0 + 4 * _DONORS].reshape((_DONORS, 4))
-    steps = ints[d0 + 4 * _DONORS:]     # longest + 1
+    costly_before = ints[d0 + 4 * _DONORS:]     # longest + 1
     for k in range(finished.shape[0]):
         finished[k] = 1 if k < given else 0
         has_witnesses[k] = 1 if k < given else 0
@@ -640,8 +651,8 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, opti
             status = _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost,
                               points, lo, hi, memo, work, work_cap, stop_flag, keep, best_all,
                               parent_all, donor_lo, shared, witness_all, twin_hi, shared_last,
-                              heap_keys, heap_ids, witness_path, boxes, free, memo_free, steps,
-                              free_span)
+                              heap_keys, heap_ids, witness_path, boxes, free, memo_free,
+                              costly_before, free_span)
             has_witnesses[p] = 1
             if status == _DONE:
                 finished[p] = 1
