@@ -661,6 +661,14 @@ def test_cost_arguments_checked():
     for bad in (-1.0, float('nan'), float('inf')):
         with pytest.raises(ValueError, match='cost_weight'):
             smooth_path(blocked, path, cost_weight=bad, cell_cost=np.zeros((3, 3), np.float32))
+    cost = np.zeros((3, 3), np.float32)
+    for bad in (-1.0, float('nan')):
+        with pytest.raises(ValueError, match='free_span_cells'):
+            smooth_path(blocked, path, cost_weight=1.0, cell_cost=cost, free_span_cells=bad)
+    wrong = dict(cost_run=np.zeros((2, 2), np.uint8), costly_cells=np.zeros((2, 2), bool))
+    for name, array in wrong.items():
+        with pytest.raises(ValueError, match=f'{name} shape'):
+            smooth_paths(blocked, [path], cost_weight=1.0, cell_cost=cost, **{name: array})
 
 
 # ---------------------------------------------------------------------------

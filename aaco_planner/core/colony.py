@@ -805,8 +805,7 @@ def _smoothed_scores(blocked: NDArray[np.bool_], region: ColonyRegion,
         smoothed = smooth_paths(blocked, [region.to_cells(p) for p in todo.values()],
                                 config.smoothing, config.los_sample_step, 'greedy',
                                 cell_cost=cell_cost, cost_weight=cost_weight,
-                                cost_run=cost_run if cost_weight > 0.0 else None,
-                                costly_cells=costly_cells if cost_weight > 0.0 else None)
+                                cost_run=cost_run, costly_cells=costly_cells)
         for key, points in zip(todo, smoothed):
             cache[key] = (cell_path_objective(points, cell_cost, cost_weight, turn_weight_cells)
                           if weighted else path_length(points))

@@ -3,7 +3,7 @@ Compiled kernels: one decorator for all of them, a cache a user can write, warm-
 
 Every kernel of the core is a numba ``njit`` function made with :func:`kernel`:
 ``nogil=True`` (two plans run truly in parallel on two threads) and cached on
-disk, so a process pays the compile (11-18 s on two cores) once per machine
+disk, so a process pays the compile (10-18 s on two cores) once per machine
 and afterwards only loads the machine code (about half a second).
 
 The cache lives in ``NUMBA_CACHE_DIR`` when that is set, else in
