@@ -89,6 +89,10 @@ def _pick_pairs(grid: GridMap, name: str) -> list[list[Any]]:
     return pairs
 
 
+#: What a case records of its plan, and what the check compares.
+_COMPARED = ('code', 'waypoints', 'raw_cells', 'source', 'length_m')
+
+
 def _outcome(planner: Planner, start, goal, preset: str, overrides: dict,
              seed: int) -> dict[str, Any]:
     config = PlannerConfig.preset(preset, seed=seed, **overrides)
@@ -169,7 +173,7 @@ def check(recorded: dict[str, Any], which: str = 'all') -> list[str]:
             planners[key] = Planner(grids[key])
         got = _outcome(planners[key], case['start'], case['goal'], case['preset'],
                        case['overrides'], case['seed'])
-        want = {k: case[k] for k in ('code', 'waypoints', 'raw_cells', 'source', 'length_m') if k in case}
+        want = {k: case[k] for k in _COMPARED if k in case}
         if got != want:
             differences.append(
                 f'{case["map"]} {case["prep"]} pair {case["pair"]} {case["label"]}: '
