@@ -114,7 +114,7 @@ def _paper_cases() -> Iterator[tuple[str, GridMap, list, list]]:
 
 
 def record() -> dict[str, Any]:
-    """Plan every case and return the record (pairs, configurations, outcomes)."""
+    """Plan every case; return the pairs, the configurations and the outcomes."""
     cases = []
     for name, relative in REAL_MAPS.items():
         raw = _load_raw(relative)
