@@ -242,11 +242,11 @@ def test_markdown_table_lists_every_parameter_once():
     assert '| `beta` | double | `7.0` | range [0, 20] |' in table
 
 
-def test_readme_parameter_table_matches_the_code():
-    text = (REPO / 'README.md').read_text()
+def test_docs_parameter_table_matches_the_code():
+    text = (REPO / 'docs' / 'parameters.md').read_text()
     start, end = '<!-- parameters:start -->\n', '<!-- parameters:end -->'
-    assert start in text and end in text, 'README.md lost its parameter table markers'
+    assert start in text and end in text, 'docs/parameters.md lost its parameter table markers'
     section = text[text.index(start) + len(start):text.index(end)]
     assert section == P.markdown_table(), (
-        'the README parameter table differs from the code; paste the output of '
+        'the docs parameter table differs from the code; paste the output of '
         'python -m aaco_planner.ros.parameters between the markers')
