@@ -18,7 +18,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/scripts', glob('scripts/*.sh')),
     ],
-    install_requires=['setuptools', 'numpy', 'numba'],
+    install_requires=['setuptools', 'numpy', 'numba', 'PyYAML', 'Pillow'],
     extras_require={
         'test': ['pytest', 'hypothesis', 'flake8', 'pydocstyle'],
         'plot': ['matplotlib'],

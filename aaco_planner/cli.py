@@ -5,7 +5,7 @@ Examples
 --------
 Plan on the bundled Nav2 warehouse map with a 0.3 m robot, in metres::
 
-    MAP=$(python -c 'import aaco_planner.core.maps as m; print(m.bundled_map_path())')
+    MAP=$(python -c 'import aaco_planner.mapfiles as m; print(m.bundled_map_path())')
     aaco_plan "$MAP" --world --start -12.5 -20 --goal 10 20 --robot-radius 0.3 --json
 
 Plan a Moving AI scenario (cells are ``x`` = column, ``y`` = row as in ``.scen``)::
@@ -47,7 +47,7 @@ from .core.config import CONFIG_FIELDS, PlannerConfig, PRESETS
 from .core.endpoints import path_with_exact_ends, polyline_length_m
 from .core.errors import InvalidConfigError, InvalidMapError, NoPathError, PlanningError
 from .core.grid import GridMap
-from .core.maps import load_map_server_yaml, load_movingai_map
+from .mapfiles import load_map_server_yaml, load_movingai_map
 from .core.result import objective_values
 # The node's parameter table (plain Python: rclpy is imported only to declare).
 from .ros.parameters import (default_values, MAP_SETTINGS, PARAMETER_BY_NAME, PARAMETERS,

@@ -132,8 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     output.mkdir(parents=True, exist_ok=True)
 
     from aaco_planner.core.inflation import inflate
-    from aaco_planner.core.maps import bundled_map_path
-    from aaco_planner.core.maps import load_map_server_yaml
+    from aaco_planner.mapfiles import bundled_map_path
+    from aaco_planner.mapfiles import load_map_server_yaml
 
     map_yaml = bundled_map_path('warehouse')
     params = _params_file()

@@ -34,7 +34,7 @@ from aaco_planner.core.config import PlannerConfig  # noqa: E402
 from aaco_planner.core.costs import cost_layer  # noqa: E402
 from aaco_planner.core.grid import GridMap  # noqa: E402
 from aaco_planner.core.inflation import inflate  # noqa: E402
-from aaco_planner.core.maps import load_map_server_yaml  # noqa: E402
+from aaco_planner.mapfiles import load_map_server_yaml  # noqa: E402
 from aaco_planner.core.objective import mean_inflation_cost  # noqa: E402
 from aaco_planner.core.planner import Planner  # noqa: E402
 from benchmarks import suite_real  # noqa: E402

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
 import sys
 from typing import Any, Iterator
@@ -35,6 +34,10 @@ if str(REPO) not in sys.path:
 from aaco_planner.core import GridMap, Planner, PlannerConfig  # noqa: E402
 from aaco_planner.core.errors import PlanningError  # noqa: E402
 from aaco_planner.core.inflation import planning_grid  # noqa: E402
+
+# The one lookup of the third-party maps, shared with the tests.
+sys.path.append(str(REPO / 'test'))
+from third_party_maps import third_party_maps_dir  # noqa: E402
 
 ROBOT_RADIUS_M = 0.3
 #: The maps, relative to the third-party maps folder (the Nav2 one is also bundled).
@@ -61,13 +64,9 @@ PAPER_CONFIGS = [
 ]
 
 
-def _maps_dir() -> Path:
-    return Path(os.environ.get('AACO_MAPS_DIR') or REPO.parent / 'shared' / 'maps')
-
-
 def _load_raw(relative: str) -> GridMap | None:
-    from aaco_planner.core.maps import load_map_server_yaml
-    path = _maps_dir() / relative
+    from aaco_planner.mapfiles import load_map_server_yaml
+    path = third_party_maps_dir() / relative
     if not path.exists():
         return None
     return load_map_server_yaml(path).to_grid()

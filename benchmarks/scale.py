@@ -53,7 +53,7 @@ def _load(name: str):
     from benchmarks import suite_real
     from aaco_planner.core import GridMap
     from aaco_planner.core.inflation import inflate
-    from aaco_planner.core.maps import load_map_server_yaml, load_movingai_map, \
+    from aaco_planner.mapfiles import load_map_server_yaml, load_movingai_map, \
         load_movingai_scenarios
     kind, source = CASES[name]
     if kind == 'paper':

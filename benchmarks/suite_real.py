@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 import statistics
+import sys
 import time
 from typing import Any
 
@@ -21,18 +22,22 @@ import numpy as np
 
 from benchmarks import optimal
 from benchmarks import peers as bpeers
-from benchmarks.common import fmt_ms, md_table, summary, timed_plan
+from benchmarks.common import fmt_ms, md_table, REPO, summary, timed_plan
 from aaco_planner.core import GridMap, PlannerConfig
 from aaco_planner.core.inflation import inflate
-from aaco_planner.core.maps import bundled_map_path, load_map_server_yaml, \
-    load_movingai_map, load_movingai_scenarios, MAPS_HELP, third_party_maps_dir
+from aaco_planner.mapfiles import bundled_map_path, load_map_server_yaml, \
+    load_movingai_map, load_movingai_scenarios
+
+# The one lookup of the third-party maps, shared with the tests.
+sys.path.append(str(REPO / 'test'))
+from third_party_maps import MAPS_HELP, third_party_maps_dir  # noqa: E402
 
 __all__ = ['MAPS_DIR', 'MOVINGAI', 'ROS_MAPS', 'ROBOT_RADIUS_M', 'SKIPPED', 'map_file',
            'run_movingai', 'movingai_markdown', 'run_ros', 'ros_markdown', 'run_peers',
            'peers_markdown', 'ros_cases']
 
 #: The third-party maps: $AACO_MAPS_DIR or ../shared/maps beside the checkout (the
-#: same lookup as the tests, aaco_planner.core.maps.third_party_maps_dir).
+#: same lookup as the tests, test/third_party_maps.py).
 MAPS_DIR = third_party_maps_dir()
 #: What this run could not find: one line per missing map, for the results and the console.
 SKIPPED: list[str] = []

@@ -11,7 +11,7 @@ import pytest
 from aaco_planner.core.astar import astar, NEIGHBOUR_OFFSETS, path_length, STEP_COSTS
 from aaco_planner.core.errors import NoPathError, PlanningCancelledError, PlanningError
 from aaco_planner.core.errors import PlanningTimeoutError
-from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
+from third_party_maps import missing_maps_reason, third_party_maps_dir
 from aaco_planner.core.stop import CANCELLED, OUT_OF_TIME, StopSignal
 from oracle_search import oracle_astar, path_cost, reference_dijkstra
 
@@ -172,7 +172,7 @@ def test_deterministic():
 @pytest.mark.skipif(not SCEN_FILES, reason=str(NO_MOVINGAI or f'no .scen in {MOVINGAI}'))
 @pytest.mark.parametrize('scen', SCEN_FILES, ids=lambda p: p.name)
 def test_movingai_scenarios(scen):
-    from aaco_planner.core.maps import load_movingai_map, load_movingai_scenarios
+    from aaco_planner.mapfiles import load_movingai_map, load_movingai_scenarios
     scenarios = load_movingai_scenarios(scen)
     assert scenarios
     grid = load_movingai_map(MOVINGAI / scenarios[0].map_name)
@@ -389,7 +389,7 @@ NAV2_WAREHOUSE = third_party_maps_dir() / 'ros' / 'nav2_bringup' / 'warehouse.ya
 @pytest.mark.parametrize('connectivity', [8, 16])
 def test_nav2_warehouse_equals_the_old_astar(connectivity):
     from aaco_planner.core.inflation import inflate
-    from aaco_planner.core.maps import load_map_server_yaml
+    from aaco_planner.mapfiles import load_map_server_yaml
     blocked = inflate(load_map_server_yaml(NAV2_WAREHOUSE).to_grid(), 0.3).blocked
     start, goal = (18, 175), (1087, 786)
     assert not blocked[start] and not blocked[goal]

@@ -17,7 +17,7 @@ from aaco_planner import cli
 from aaco_planner.core.config import CONFIG_FIELDS
 from aaco_planner.core.errors import InvalidConfigError
 from aaco_planner.core.grid import GridMap
-from aaco_planner.core.maps import bundled_map_path, load_map_server_yaml
+from aaco_planner.mapfiles import bundled_map_path, load_map_server_yaml
 from aaco_planner.core.result import PlanResult
 
 REPO = Path(__file__).resolve().parents[1]
@@ -511,7 +511,7 @@ def test_plain_cli_plans_exactly_as_before(small_yaml, gap_map, capsys):
     # --robot-radius (or on the map itself), with the preset's configuration.
     from aaco_planner.core.config import PlannerConfig
     from aaco_planner.core.inflation import inflate
-    from aaco_planner.core.maps import load_movingai_map
+    from aaco_planner.mapfiles import load_movingai_map
     from aaco_planner.core.planner import plan
 
     cases = [

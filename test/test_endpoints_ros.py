@@ -18,7 +18,7 @@ import pytest
 pytest.importorskip('rclpy')
 
 from aaco_planner.cli import main as cli_main  # noqa: E402
-from aaco_planner.core.maps import load_map_server_yaml  # noqa: E402
+from aaco_planner.mapfiles import load_map_server_yaml  # noqa: E402
 from aaco_planner.ros.conversions import yaw_from_quaternion  # noqa: E402
 from reliability_ros import occupancy_msg  # noqa: E402
 from reliability_ros import path_xy  # noqa: E402

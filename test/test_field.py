@@ -14,7 +14,7 @@ from aaco_planner.core.field import cost_to_go, descend
 from aaco_planner.core.line_of_sight import segments_cost
 from aaco_planner.core.moves import KNIGHT_CROSSED, KNIGHT_OFFSETS, NEIGHBOUR_OFFSETS
 from aaco_planner.core.moves import weighted_knight_step, weighted_step
-from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
+from third_party_maps import missing_maps_reason, third_party_maps_dir
 from aaco_planner.core.stop import CANCELLED, OUT_OF_TIME, StopSignal
 from oracle_search import path_cost, rasterise16, reference_dijkstra
 
@@ -205,7 +205,7 @@ def test_flag_raised_while_the_field_runs():
                     reason=str(missing_maps_reason('ros', 'nav2_bringup')))
 def test_nav2_warehouse_field_matches_astar_and_descends():
     from aaco_planner.core.inflation import inflate
-    from aaco_planner.core.maps import load_map_server_yaml
+    from aaco_planner.mapfiles import load_map_server_yaml
     blocked = inflate(load_map_server_yaml(NAV2_WAREHOUSE).to_grid(), 0.3).blocked
     start, goal = (18, 175), (1087, 786)
     field = cost_to_go(blocked, goal)
@@ -429,7 +429,7 @@ def test_warm_up_compiles_the_16_connected_field_and_descent():
                     reason=str(missing_maps_reason('ros', 'nav2_bringup')))
 def test_nav2_warehouse_field16_matches_astar16_and_descends():
     from aaco_planner.core.inflation import inflate
-    from aaco_planner.core.maps import load_map_server_yaml
+    from aaco_planner.mapfiles import load_map_server_yaml
     blocked = inflate(load_map_server_yaml(NAV2_WAREHOUSE).to_grid(), 0.3).blocked
     start, goal = (18, 175), (1087, 786)
     field = cost_to_go(blocked, goal, connectivity=16, dtype=np.float32)

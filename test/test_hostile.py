@@ -30,7 +30,7 @@ import time
 import numpy as np
 import pytest
 
-from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
+from third_party_maps import missing_maps_reason, third_party_maps_dir
 
 pytest.importorskip('rclpy')
 
@@ -62,7 +62,7 @@ def _wait(future, timeout_s: float):
 
 def _turtlebot3():
     from aaco_planner.core.inflation import inflate
-    from aaco_planner.core.maps import load_map_server_yaml
+    from aaco_planner.mapfiles import load_map_server_yaml
     from aaco_planner.ros.conversions import grid_from_occupancy_grid
     from aaco_planner.ros.map_publisher import occupancy_grid_from_map
 
@@ -249,8 +249,8 @@ class _PeakRss:
 
 def _expensive_run(tmp_path):
     """Two clients ask at once with the issue's expensive settings on the warehouse map."""
-    from aaco_planner.core.maps import bundled_map_path
-    from aaco_planner.core.maps import load_map_server_yaml
+    from aaco_planner.mapfiles import bundled_map_path
+    from aaco_planner.mapfiles import load_map_server_yaml
     from aaco_planner.ros.conversions import grid_from_occupancy_grid
     from aaco_planner.ros.map_publisher import occupancy_grid_from_map
     from nav_msgs.srv import GetPlan

@@ -10,7 +10,7 @@ import pytest
 from aaco_planner.core.errors import InvalidConfigError
 from aaco_planner.core.grid import GridMap
 from aaco_planner.core.inflation import inflate, inflate_mask
-from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
+from third_party_maps import missing_maps_reason, third_party_maps_dir
 
 AWS_MAP = third_party_maps_dir() / 'ros' / 'aws_small_warehouse' / 'map.yaml'
 NO_AWS_MAP = missing_maps_reason('ros', 'aws_small_warehouse', 'map.yaml')
@@ -135,7 +135,7 @@ def test_read_only_input():
 
 @pytest.mark.skipif(NO_AWS_MAP is not None, reason=str(NO_AWS_MAP))
 def test_aws_warehouse_inflates():
-    from aaco_planner.core.maps import load_map_server_yaml
+    from aaco_planner.mapfiles import load_map_server_yaml
     grid = load_map_server_yaml(AWS_MAP).to_grid()
     out = inflate(grid, 0.3)
     assert out.shape == grid.shape == (1504, 1536)

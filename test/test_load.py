@@ -123,8 +123,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.load, pytest.mark.slow]
 
 def _warehouse():
     from aaco_planner.core.inflation import inflate
-    from aaco_planner.core.maps import bundled_map_path
-    from aaco_planner.core.maps import load_map_server_yaml
+    from aaco_planner.mapfiles import bundled_map_path
+    from aaco_planner.mapfiles import load_map_server_yaml
     from aaco_planner.ros.conversions import grid_from_occupancy_grid
     from aaco_planner.ros.map_publisher import occupancy_grid_from_map
 

@@ -1,17 +1,22 @@
-"""Tests of aaco_planner.core.maps: map_server YAML + PGM/PNG and Moving AI loaders."""
+"""Tests of aaco_planner.mapfiles: map_server YAML + image and Moving AI loaders."""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
+from map_server_rule import grey_of_16bit, map_server_cell
 import numpy as np
+from PIL import Image
+from PIL import ImageFile
 import pytest
+from third_party_maps import missing_maps_reason, third_party_maps_dir
+import yaml
 
 from aaco_planner.core.errors import InvalidMapError
-from aaco_planner.core.maps import (bundled_map_path, load_map_server_yaml, load_movingai_map,
-                                    load_movingai_scenarios, MapServerMap, missing_maps_reason,
-                                    parse_map_yaml, read_pgm, third_party_maps_dir)
+from aaco_planner.mapfiles import (bundled_map_path, load_map_server_yaml, load_movingai_map,
+                                   load_movingai_scenarios, MAP_MODES, MapServerMap,
+                                   occupancy_from_grey)
 
 # One lookup for tests and benchmarks: $AACO_MAPS_DIR or ../shared/maps beside the checkout.
 ROS_MAPS = third_party_maps_dir() / 'ros'
@@ -59,83 +64,54 @@ def write_pgm(path: Path, pixels, maxval: int = 255, *, binary: bool = True,
     return path
 
 
-def write_map(tmp_path: Path, pixels, *, maxval: int = 255, name: str = 'm',
-              extra: str = '', **keys) -> Path:
-    """Write a PGM and a YAML naming it; ``keys`` override the YAML values."""
-    write_pgm(tmp_path / f'{name}.pgm', pixels, maxval)
-    values = {'image': f'{name}.pgm', 'resolution': '0.05', 'origin': '[-1.0, 2.5, 0.0]',
+def write_yaml(tmp_path: Path, image_name: str, name: str = 'm', **keys) -> Path:
+    """Write a map YAML naming ``image_name``; ``keys`` override it (``'DROP'`` drops one)."""
+    values = {'image': image_name, 'resolution': '0.05', 'origin': '[-1.0, 2.5, 0.0]',
               'negate': '0', 'occupied_thresh': '0.65', 'free_thresh': '0.196'}
     values.update({k: str(v) for k, v in keys.items()})
-    text = ''.join(f'{k}: {v}\n' for k, v in values.items() if v != 'DROP') + extra
     path = tmp_path / f'{name}.yaml'
-    path.write_text(text)
+    path.write_text(''.join(f'{k}: {v}\n' for k, v in values.items() if v != 'DROP'))
     return path
 
 
-def reference_cell(pixel: int, maxval: int, mode: str, negate: bool, occ_t: float,
-                   free_t: float) -> int:
-    """Scalar restatement of nav2 map_io's per-pixel rule, for cross-checks."""
-    shade = pixel / maxval
-    if mode == 'raw':
-        value = math.floor(shade * 255 + 0.5)
-        return value if 0 <= value <= 100 else -1
-    occ = shade if negate else 1.0 - shade
-    if occ > occ_t:
-        return 100
-    if occ < free_t:
-        return 0
-    if mode == 'trinary':
-        return -1
-    return int(round((occ - free_t) / (occ_t - free_t) * 100.0))
+def write_map(tmp_path: Path, pixels, *, maxval: int = 255, name: str = 'm', **keys) -> Path:
+    """Write a PGM and a YAML naming it; ``keys`` override the YAML values."""
+    write_pgm(tmp_path / f'{name}.pgm', pixels, maxval)
+    return write_yaml(tmp_path, f'{name}.pgm', name, **keys)
+
+
+def float32_occ(grey: int) -> float:
+    """Return ``1 - grey / 255`` in single precision, as a double that holds it exactly."""
+    return float(np.float32(1.0) - np.float32(grey) / np.float32(255.0))
 
 
 # ---------------------------------------------------------------------------
-# YAML parsing
+# map_server semantics (nav2_map_server map_io.cpp, Jazzy 1.3.7 and later)
 
 
-def test_parse_yaml_flat_keys_comments_quotes_and_lists():
-    text = ('# header comment\n---\nimage: "my map #1.pgm"  # trailing\n'
-            "mode: 'scale'\norigin: [ -1.5 , 2,0 ]\n\nresolution: 0.05\n")
-    values = parse_map_yaml(text)
-    assert values == {'image': 'my map #1.pgm', 'mode': 'scale',
-                      'origin': ['-1.5', '2', '0'], 'resolution': '0.05'}
-
-
-@pytest.mark.parametrize('text, fragment', [
-    ('image: a.pgm\nimage: b.pgm\n', 'twice'),
-    ('image a.pgm\n', 'key: value'),
-    ('origin:\n  - 1\n', 'indented'),
-    ('origin: [1, 2\n', 'unterminated list'),
-    ('image: "a.pgm\n', 'unterminated quoted'),
-])
-def test_parse_yaml_rejects_unsupported_or_broken_lines(text, fragment):
-    with pytest.raises(InvalidMapError, match=fragment):
-        parse_map_yaml(text, 'x.yaml')
-
-
-# ---------------------------------------------------------------------------
-# map_server semantics
-
-
-def test_trinary_thresholds_are_strict_like_map_server(tmp_path):
-    # maxval 4 makes occ exactly 1, 0.75, 0.5, 0.25, 0: the thresholds are hit exactly.
-    path = write_map(tmp_path, [[0, 1, 2, 3, 4]], maxval=4, occupied_thresh=0.75,
-                     free_thresh=0.25)
+def test_trinary_thresholds_are_inclusive_like_map_server(tmp_path):
+    # The thresholds sit exactly on the single-precision p of grey 51 and 204.
+    occ_t, free_t = float32_occ(51), float32_occ(204)
+    path = write_map(tmp_path, [[0, 51, 52, 203, 204, 255]], occupied_thresh=repr(occ_t),
+                     free_thresh=repr(free_t))
     loaded = load_map_server_yaml(path)
-    assert loaded.data.tolist() == [[100, -1, -1, -1, 0]]
+    assert loaded.data.tolist() == [[100, 100, -1, -1, 0, 0]]
     assert loaded.data.dtype == np.int8
     assert loaded.mode == 'trinary'
 
 
 def test_negate_swaps_black_and_white(tmp_path):
-    path = write_map(tmp_path, [[0, 1, 2, 3, 4]], maxval=4, occupied_thresh=0.7,
-                     free_thresh=0.3, negate=1)
+    pixels = [[0, 40, 128, 210, 255]]
+    path = write_map(tmp_path, pixels, negate=1)
     assert load_map_server_yaml(path).data.tolist() == [[0, 0, -1, 100, 100]]
-    path = write_map(tmp_path, [[0, 1, 2, 3, 4]], maxval=4, occupied_thresh=0.7,
-                     free_thresh=0.3, negate='true', name='b')
-    loaded = load_map_server_yaml(path)
-    assert loaded.negate is True
-    assert loaded.data.tolist() == [[0, 0, -1, 100, 100]]
+    for name, word in (('a', 'true'), ('b', 'yes'), ('c', 'y'), ('d', '"1"')):
+        loaded = load_map_server_yaml(write_map(tmp_path, pixels, name=name, negate=word))
+        assert loaded.negate is True, word
+        assert loaded.data.tolist() == [[0, 0, -1, 100, 100]]
+    for name, word in (('e', 'false'), ('f', 'no'), ('g', 'n'), ('h', '0')):
+        loaded = load_map_server_yaml(write_map(tmp_path, pixels, name=name, negate=word))
+        assert loaded.negate is False, word
+        assert loaded.data.tolist() == [[100, 100, -1, 0, 0]]
 
 
 def test_typical_map_saver_values(tmp_path):
@@ -145,15 +121,38 @@ def test_typical_map_saver_values(tmp_path):
 
 
 def test_scale_mode_maps_linearly_between_thresholds(tmp_path):
-    # maxval 10: occ = 1, 0.8, 0.7, 0.5, 0.2, 0 for pixels 0, 2, 3, 5, 8, 10.
-    path = write_map(tmp_path, [[0, 2, 3, 5, 8, 10]], maxval=10, mode='scale',
+    # p = 1 - grey / 255: 0.84 -> 100; 0.6 -> (0.6 - 0.2) / 0.6 = 66.7 -> 67; 0.502 -> 50.3
+    # -> 50; 0.4 -> 33.3 -> 33; 0.176 -> 0.
+    path = write_map(tmp_path, [[0, 40, 102, 127, 153, 210, 255]], mode='scale',
                      occupied_thresh=0.8, free_thresh=0.2)
-    assert load_map_server_yaml(path).data.tolist() == [[100, 100, 83, 50, 0, 0]]
+    assert load_map_server_yaml(path).data.tolist() == [[100, 100, 67, 50, 33, 0, 0]]
 
 
-def test_raw_mode_keeps_pixel_values_and_ignores_negate(tmp_path):
+def test_scale_mode_rounds_half_away_from_zero(tmp_path):
+    # occupied 0.75, free 0.25: grey 0 .. 255 give (p - 0.25) / 0.5 * 100; find a grey whose
+    # single-precision value is exactly halfway and check it rounds up, unlike rint.
+    grey = np.arange(256, dtype=np.uint8)
+    got = occupancy_from_grey(grey, mode='scale', occupied_thresh=0.75, free_thresh=0.25)
+    expected = [map_server_cell(int(g), mode='scale', occupied_thresh=0.75, free_thresh=0.25)
+                for g in grey]
+    assert got.tolist() == expected
+    p = np.float32(1.0) - grey.astype(np.float32) / np.float32(255.0)
+    scaled = (p - np.float32(0.25)) / np.float32(0.5) * np.float32(100.0)
+    halfway = [int(g) for g, s in zip(grey, scaled)
+               if 0 < s < 100 and s - np.floor(s) == np.float32(0.5)]
+    for g in halfway:
+        assert got[g] == int(np.floor(scaled[g])) + 1
+
+
+def test_raw_mode_keeps_grey_values_and_ignores_negate(tmp_path):
     path = write_map(tmp_path, [[0, 50, 100, 101, 255]], mode='raw', negate=1)
     assert load_map_server_yaml(path).data.tolist() == [[0, 50, 100, -1, -1]]
+
+
+def test_mode_is_case_insensitive_like_map_server(tmp_path):
+    loaded = load_map_server_yaml(write_map(tmp_path, [[0, 50]], mode='Raw'))
+    assert loaded.mode == 'raw' and loaded.data.tolist() == [[0, 50]]
+    assert MAP_MODES == ('trinary', 'scale', 'raw')
 
 
 @pytest.mark.parametrize('mode', ['trinary', 'scale', 'raw'])
@@ -163,7 +162,7 @@ def test_every_8bit_value_matches_the_scalar_rule(tmp_path, mode, negate):
     path = write_map(tmp_path, pixels, mode=mode, negate=negate, occupied_thresh=0.65,
                      free_thresh=0.196)
     loaded = load_map_server_yaml(path)
-    expected = [[reference_cell(int(v), 255, mode, bool(negate), 0.65, 0.196) for v in row]
+    expected = [[map_server_cell(int(v), mode=mode, negate=bool(negate)) for v in row]
                 for row in pixels[::-1]]
     assert loaded.data.tolist() == expected
 
@@ -196,9 +195,10 @@ def test_geometry_and_to_grid(tmp_path):
 
 
 def test_to_grid_occupied_threshold_on_scale_map(tmp_path):
-    path = write_map(tmp_path, [[3, 5]], maxval=10, mode='scale', occupied_thresh=0.8,
+    path = write_map(tmp_path, [[102, 127]], mode='scale', occupied_thresh=0.8,
                      free_thresh=0.2)
-    loaded = load_map_server_yaml(path)  # values 83 and 50
+    loaded = load_map_server_yaml(path)  # values 67 and 50
+    assert loaded.data.tolist() == [[67, 50]]
     assert loaded.to_grid(occupied_threshold=65).blocked.tolist() == [[True, False]]
     assert loaded.to_grid(occupied_threshold=50).blocked.tolist() == [[True, True]]
     assert loaded.to_grid(occupied_threshold=90).blocked.tolist() == [[False, False]]
@@ -229,52 +229,59 @@ def test_image_paths_quoted_relative_subfolder_and_absolute(tmp_path):
 
 
 # ---------------------------------------------------------------------------
-# PGM reading
+# YAML as PyYAML reads it
+
+
+def test_yaml_comments_document_marker_quotes_and_numbers_as_strings(tmp_path):
+    write_pgm(tmp_path / 'my map #1.pgm', [[0, 254]])
+    (tmp_path / 'm.yaml').write_text(
+        '# header comment\n---\nimage: "my map #1.pgm"  # trailing\n'
+        "mode: 'trinary'\norigin: [ -1.5 , 2,0 ]\n\nresolution: 5e-2\n"
+        "negate: 0\noccupied_thresh: '0.65'\nfree_thresh: 0.196\n")
+    loaded = load_map_server_yaml(tmp_path / 'm.yaml')
+    # PyYAML leaves 5e-2 and the quoted threshold as strings; yaml-cpp converts them.
+    assert (loaded.resolution_m, loaded.occupied_thresh) == (0.05, 0.65)
+    assert (loaded.origin_x_m, loaded.origin_y_m) == (-1.5, 2.0)
+    assert loaded.data.tolist() == [[100, 0]]
+
+
+def test_warehouse_yaml_written_back_by_safe_dump_loads_the_same(tmp_path):
+    # safe_dump writes origin as a block list ("- -15.1"), which the hand-written parser refused.
+    source = bundled_map_path()
+    values = yaml.safe_load(source.read_text())
+    values['image'] = str(source.parent / values['image'])
+    text = yaml.safe_dump(values)
+    assert '- -15.1' in text
+    (tmp_path / 'dumped.yaml').write_text(text)
+    original, dumped = load_map_server_yaml(source), load_map_server_yaml(tmp_path / 'dumped.yaml')
+    assert np.array_equal(original.data, dumped.data)
+    assert (dumped.resolution_m, dumped.origin_x_m, dumped.origin_y_m, dumped.origin_yaw_rad) \
+        == (original.resolution_m, original.origin_x_m, original.origin_y_m,
+            original.origin_yaw_rad)
+    assert np.array_equal(original.to_grid().blocked, dumped.to_grid().blocked)
+
+
+# ---------------------------------------------------------------------------
+# PGM images (read by Pillow)
 
 
 def test_pgm_header_comments_binary_and_ascii(tmp_path):
     pixels = np.array([[0, 10, 20], [200, 254, 255]])
     for binary in (True, False):
-        path = write_pgm(tmp_path / f'c{binary}.pgm', pixels, binary=binary, comments=True)
-        read, maxval = read_pgm(path)
-        assert maxval == 255
-        assert read.tolist() == pixels.tolist()
-    # A comment glued to a token and a comment right after the magic number.
-    path = tmp_path / 'glued.pgm'
-    path.write_bytes(b'P2# c\n2#w\n 1 # h\n255\n7 8\n')
-    assert read_pgm(path)[0].tolist() == [[7, 8]]
+        write_pgm(tmp_path / f'c{binary}.pgm', pixels, binary=binary, comments=True)
+        path = write_yaml(tmp_path, f'c{binary}.pgm', mode='raw')
+        assert load_map_server_yaml(path).data.tolist() == [[-1, -1, -1], [0, 10, 20]]
 
 
-def test_pgm_16bit_binary_is_big_endian(tmp_path):
-    pixels = np.array([[0, 256, 65535], [1, 32768, 65534]])
-    path = write_pgm(tmp_path / 'w.pgm', pixels, maxval=65535)
-    read, maxval = read_pgm(path)
-    assert maxval == 65535
-    assert read.tolist() == pixels.tolist()
-
-
-def test_16bit_map_uses_maxval_for_the_shade(tmp_path):
-    # 65535 white, 0 black, 32768 mid grey (unknown).
-    path = write_map(tmp_path, [[0, 65535, 32768]], maxval=65535)
-    assert load_map_server_yaml(path).data.tolist() == [[100, 0, -1]]
-
-
-@pytest.mark.parametrize('content, fragment', [
-    (b'P6\n1 1\n255\n\x00\x00\x00', 'not a greyscale PGM'),
-    (b'P5\n2 2\n255\n\x00\x00\x00', 'too short'),
-    (b'P5\n2 x\n255\n\x00\x00', 'height must be an integer'),
-    (b'P5\n0 2\n255\n', 'width must be > 0'),
-    (b'P5\n1 1\n70000\n\x00\x00', 'maxval'),
-    (b'P5\n1 1', 'truncated'),
-    (b'P2\n2 1\n10\n3 11\n', 'exceeds maxval'),
-    (b'P2\n2 1\n10\n3\n', 'too short'),
-    (b'P2\n2 1\n10\n3 x\n', 'integers'),
-])
-def test_bad_pgm_is_an_invalid_map(tmp_path, content, fragment):
-    path = tmp_path / 'bad.pgm'
-    path.write_bytes(content)
-    with pytest.raises(InvalidMapError, match=fragment):
-        read_pgm(path)
+def test_16bit_pgm_is_reduced_like_graphicsmagick(tmp_path):
+    # v // 257: 13106 is grey 50 (rounding would give 51); 65535 white, 32768 grey 127.
+    values = [0, 13106, 257 * 50, 32768, 65535]
+    path = write_map(tmp_path, [values], maxval=65535, mode='raw')
+    assert load_map_server_yaml(path).data.tolist() == [[0, 50, 50, -1, -1]]
+    assert [grey_of_16bit(v) for v in values] == [0, 50, 50, 127, 255]
+    path = write_map(tmp_path, [values], maxval=65535, name='t')
+    assert load_map_server_yaml(path).data.tolist() == [
+        [map_server_cell(grey_of_16bit(v)) for v in values]]
 
 
 def test_max_cells_is_checked_from_the_header(tmp_path):
@@ -284,8 +291,28 @@ def test_max_cells_is_checked_from_the_header(tmp_path):
     assert load_map_server_yaml(path, max_cells=20).data.shape == (4, 5)
 
 
+def test_an_image_over_the_cell_limit_is_refused_before_its_pixels_are_decoded(
+        tmp_path, monkeypatch):
+    # A PGM header that claims 3000 x 3000 pixels with none behind it: decoding would fail
+    # with "truncated"; the size check must refuse it first, and nothing is decoded.
+    (tmp_path / 'm.pgm').write_bytes(b'P5\n3000 3000\n255\n\x00\x00')
+    path = write_yaml(tmp_path, 'm.pgm')
+    decoded = []
+    original_load = ImageFile.ImageFile.load
+    monkeypatch.setattr(ImageFile.ImageFile, 'load',
+                        lambda self: decoded.append(self) or original_load(self))
+    with pytest.raises(InvalidMapError, match='3000 x 3000 = 9000000 cells exceeds '
+                       'max_map_cells = 8999999'):
+        load_map_server_yaml(path, max_cells=8_999_999)
+    assert decoded == []
+    # The spy sees decoding: with room for the cells, the empty pixels are decoded and refused.
+    with pytest.raises(InvalidMapError, match='truncated'):
+        load_map_server_yaml(path, max_cells=9_000_000)
+    assert len(decoded) == 1
+
+
 # ---------------------------------------------------------------------------
-# YAML errors
+# errors
 
 
 def test_missing_files(tmp_path):
@@ -293,7 +320,7 @@ def test_missing_files(tmp_path):
         load_map_server_yaml(tmp_path / 'nope.yaml')
     path = write_map(tmp_path, [[0]])
     (tmp_path / 'm.pgm').unlink()
-    with pytest.raises(InvalidMapError, match='map image not found'):
+    with pytest.raises(InvalidMapError, match='map image not found: .*m.pgm'):
         load_map_server_yaml(path)
 
 
@@ -307,22 +334,58 @@ def test_missing_key_is_named(tmp_path, key):
 
 @pytest.mark.parametrize('keys, fragment', [
     ({'resolution': 'abc'}, 'resolution must be a number'),
+    ({'resolution': 'true'}, 'resolution must be a number'),
     ({'resolution': '0'}, 'resolution must be > 0'),
     ({'resolution': 'nan'}, 'resolution must be finite'),
+    ({'resolution': '.inf'}, 'resolution must be finite'),
     ({'origin': '[1, 2]'}, 'origin must be a list'),
     ({'origin': '5'}, 'origin must be a list'),
     ({'origin': '[1, b, 0]'}, 'origin must be a number'),
     ({'occupied_thresh': '1.5'}, r'occupied_thresh must be in \[0, 1\]'),
     ({'free_thresh': '0.7'}, 'free_thresh = 0.7 must be <= occupied_thresh'),
     ({'negate': 'maybe'}, 'negate must be'),
+    ({'negate': '0.5'}, 'negate must be'),
     ({'mode': 'fancy'}, 'mode must be one of'),
-    ({'mode': 'scale', 'free_thresh': '0.65'}, 'scale mode needs'),
     ({'image': '""'}, 'image must be a non-empty'),
+    ({'image': ''}, 'image must be a non-empty'),
 ])
 def test_bad_yaml_values_are_named(tmp_path, keys, fragment):
     path = write_map(tmp_path, [[0]], **keys)
     with pytest.raises(InvalidMapError, match=fragment):
         load_map_server_yaml(path)
+
+
+@pytest.mark.parametrize('text, fragment', [
+    ('image: [unclosed\n', 'not valid YAML'),
+    ('- image\n- m.pgm\n', 'expected a mapping'),
+    ('', 'expected a mapping'),
+])
+def test_yaml_that_is_not_a_map_file(tmp_path, text, fragment):
+    (tmp_path / 'm.yaml').write_text(text)
+    with pytest.raises(InvalidMapError, match=fragment):
+        load_map_server_yaml(tmp_path / 'm.yaml')
+
+
+@pytest.mark.parametrize('content, fragment', [
+    (b'P5\n2 2\n255\n\x00\x00\x00', 'cannot decode the PPM image'),   # one pixel short
+    (b'P5\n2 x\n255\n\x00\x00', 'damaged or truncated PGM'),
+    (b'P5\n1 1', 'damaged or truncated PGM'),
+    (b'GIF89a....', 'not an image format Pillow can read'),
+    (b'just text', 'not an image format Pillow can read'),
+])
+def test_bad_image_is_an_invalid_map(tmp_path, content, fragment):
+    (tmp_path / 'bad.pgm').write_bytes(content)
+    path = write_yaml(tmp_path, 'bad.pgm')
+    with pytest.raises(InvalidMapError, match=fragment) as info:
+        load_map_server_yaml(path)
+    assert 'bad.pgm' in str(info.value)
+
+
+def test_truncated_image_is_refused(tmp_path):
+    data = write_pgm(tmp_path / 'full.pgm', np.full((40, 50), 254)).read_bytes()
+    (tmp_path / 'm.pgm').write_bytes(data[:len(data) // 2])
+    with pytest.raises(InvalidMapError, match='cannot decode .* truncated'):
+        load_map_server_yaml(write_yaml(tmp_path, 'm.pgm'))
 
 
 # ---------------------------------------------------------------------------
@@ -438,10 +501,13 @@ def test_real_map_server_maps(relative, width, height, resolution):
     assert (loaded.width, loaded.height) == (width, height)
     assert loaded.resolution_m == resolution
     assert set(np.unique(loaded.data).tolist()) <= {-1, 0, 100}
-    # Cross-check against the scalar rule on the raw pixels, flipped.
-    pixels, maxval = read_pgm(loaded.image_path)
-    lut = {int(v): reference_cell(int(v), maxval, loaded.mode, loaded.negate,
-                                  loaded.occupied_thresh, loaded.free_thresh)
+    # Cross-check against the scalar rule on the image's grey values, flipped.
+    with Image.open(loaded.image_path) as image:
+        assert image.mode == 'L'
+        pixels = np.asarray(image)
+    lut = {int(v): map_server_cell(int(v), mode=loaded.mode, negate=loaded.negate,
+                                   occupied_thresh=loaded.occupied_thresh,
+                                   free_thresh=loaded.free_thresh)
            for v in np.unique(pixels)}
     expected = np.vectorize(lut.__getitem__, otypes=[np.int8])(pixels)[::-1]
     assert np.array_equal(loaded.data, expected)
@@ -480,7 +546,7 @@ def test_real_movingai_maps_and_scenarios(name, width, height):
 
 
 # ---------------------------------------------------------------------------
-# the one lookup of the third-party maps (issue 13, item 2)
+# the one lookup of the third-party maps (test/third_party_maps.py)
 
 
 def test_third_party_maps_dir_from_the_environment_or_beside_the_checkout(monkeypatch, tmp_path):
@@ -495,19 +561,31 @@ def test_third_party_maps_dir_from_the_environment_or_beside_the_checkout(monkey
     assert third_party_maps_dir() == (checkout.parent / 'shared' / 'maps').resolve()
 
 
-def test_no_other_file_derives_the_maps_folder_or_names_a_machine_path():
-    # test/test_maps.py once fell back to an absolute machine path, which silently turned
-    # skips into passes on one machine; four files re-derived ../shared/maps.
+def test_the_installed_package_has_no_test_helpers():
+    import aaco_planner.mapfiles as mapfiles
+    for name in ('third_party_maps_dir', 'missing_maps_reason', 'MAPS_DIR_ENV', 'MAPS_HELP'):
+        assert not hasattr(mapfiles, name)
+    assert not (Path(mapfiles.__file__).parents[1] / 'core' / 'maps.py').exists()
+
+
+def test_no_other_file_derives_the_maps_folder_or_names_a_machine_path(monkeypatch):
+    # A test once fell back to an absolute machine path, which silently turned skips into
+    # passes on one machine; four files re-derived ../shared/maps.  The machine paths are
+    # this machine's own, found at run time: the checkout and the default maps folder.
+    monkeypatch.delenv('AACO_MAPS_DIR', raising=False)
     checkout = Path(__file__).resolve().parents[1]
+    maps_dir = third_party_maps_dir()
+    machine_paths = {str(checkout), str(maps_dir), str(maps_dir.parent)}
+    derivations = ("'shared' / 'maps'", "'shared', 'maps'")
+    lookup = checkout / 'test' / 'third_party_maps.py'
     offenders = []
     for folder in ('test', 'benchmarks', 'aaco_planner'):
         for path in (checkout / folder).rglob('*.py'):
             text = path.read_text(encoding='utf-8')
-            if path.name == 'maps.py' and path.parent.name == 'core':
-                continue
-            for needle in ("'shared' / 'maps'", '/work/shared', "'shared', 'maps'"):
-                if needle in text and path.name != 'test_maps.py':
+            for needle in machine_paths:
+                if needle in text:
                     offenders.append(f'{path.relative_to(checkout)}: {needle}')
+            if path not in (lookup, Path(__file__).resolve()):
+                offenders += [f'{path.relative_to(checkout)}: {needle}'
+                              for needle in derivations if needle in text]
     assert offenders == []
-    own = Path(__file__).read_text(encoding='utf-8').split('# the one lookup')[0]
-    assert '/work/' not in own and "'shared' / 'maps'" not in own

@@ -19,7 +19,7 @@ import pytest
 from aaco_planner.core import smoothing
 from aaco_planner.core.astar import astar, path_length
 from aaco_planner.core.errors import NoPathError
-from aaco_planner.core.maps import missing_maps_reason, third_party_maps_dir
+from third_party_maps import missing_maps_reason, third_party_maps_dir
 from aaco_planner.core.line_of_sight import (segment_is_clear, segments_clear,
                                              segments_clear_sampled, segments_cost)
 from aaco_planner.core.smoothing import path_is_clear, smooth_path, smooth_paths
@@ -387,7 +387,7 @@ def test_optimal_beats_greedy_on_long_paths():
 
 def _warehouse_crop():
     from aaco_planner.core.inflation import inflate
-    from aaco_planner.core.maps import load_map_server_yaml
+    from aaco_planner.mapfiles import load_map_server_yaml
     grid = inflate(load_map_server_yaml(WAREHOUSE).to_grid(), 0.3)
     return np.array(grid.blocked[300:620, 200:520])
 

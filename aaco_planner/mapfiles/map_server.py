@@ -44,6 +44,9 @@ _FALSE_WORDS = frozenset({'n', 'N', 'no', 'No', 'NO', 'false', 'False', 'FALSE',
                           'OFF'})
 # Pillow's single-band modes with more than 8 bits per sample.
 _WIDE_GREY_MODES = frozenset({'I', 'I;16', 'I;16B', 'I;16L', 'I;16N', 'F'})
+# Signatures of common map formats, to tell a damaged file from one that is no image.
+_SIGNATURES = ((b'\x89PNG\r\n\x1a\n', 'PNG'), (b'P5', 'PGM'), (b'P2', 'PGM'),
+               (b'\xff\xd8\xff', 'JPEG'), (b'BM', 'BMP'))
 # What Pillow raises on a damaged or truncated image while decoding it.
 _DECODE_ERRORS = (OSError, SyntaxError, ValueError, EOFError, struct.error, zlib.error)
 
@@ -378,11 +381,20 @@ def _read_grey_image(path: Path, max_cells: int):
     except FileNotFoundError:
         raise InvalidMapError(f'map image not found: {source}') from None
     except UnidentifiedImageError:
+        known = _format_name(path)
+        if known != 'map':
+            raise InvalidMapError(
+                f'{source}: damaged or truncated {known} image (Pillow cannot read its '
+                'header)') from None
         raise InvalidMapError(
             f'{source}: not an image format Pillow can read (first bytes '
             f'{_first_bytes(path)!r})') from None
     except Image.DecompressionBombError as exc:
         raise InvalidMapError(f'{source}: {exc}') from None
+    except (SyntaxError, ValueError, EOFError, struct.error) as exc:
+        # A plugin recognised the format but could not parse the header.
+        raise InvalidMapError(
+            f'{source}: damaged or truncated {_format_name(path)} image: {exc}') from None
     except OSError as exc:
         raise InvalidMapError(f'cannot read map image {source}: {exc}') from None
     with image:
@@ -437,3 +449,9 @@ def _first_bytes(path: Path) -> bytes:
             return stream.read(8)
     except OSError:
         return b''
+
+
+def _format_name(path: Path) -> str:
+    """Return the format a file's first bytes announce (PNG, PGM, ...), else ``'map'``."""
+    head = _first_bytes(path)
+    return next((name for magic, name in _SIGNATURES if head.startswith(magic)), 'map')

@@ -30,9 +30,9 @@ from rclpy.qos import ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 
 from aaco_planner.core.errors import PlanningError
-from aaco_planner.core.maps import bundled_map_path
-from aaco_planner.core.maps import load_map_server_yaml
-from aaco_planner.core.maps import MapServerMap
+from aaco_planner.mapfiles import bundled_map_path
+from aaco_planner.mapfiles import load_map_server_yaml
+from aaco_planner.mapfiles import MapServerMap
 from aaco_planner.ros.conversions import quaternion_from_yaw
 
 __all__ = ['occupancy_grid_from_map', 'MapPublisher', 'main']
