@@ -64,9 +64,13 @@ PAPER_CONFIGS = [
 ]
 
 
+def _maps_dir() -> Path:
+    return third_party_maps_dir()
+
+
 def _load_raw(relative: str) -> GridMap | None:
     from aaco_planner.mapfiles import load_map_server_yaml
-    path = third_party_maps_dir() / relative
+    path = _maps_dir() / relative
     if not path.exists():
         return None
     return load_map_server_yaml(path).to_grid()
