@@ -228,6 +228,12 @@ def test_image_paths_quoted_relative_subfolder_and_absolute(tmp_path):
     assert load_map_server_yaml(str(other / 'abs.yaml')).data.tolist() == [[100, 0]]
 
 
+def test_yaml_path_with_a_leading_tilde_is_expanded_like_map_server(tmp_path, monkeypatch):
+    monkeypatch.setenv('HOME', str(tmp_path))
+    write_map(tmp_path, [[0, 254]])
+    assert load_map_server_yaml('~/m.yaml').data.tolist() == [[100, 0]]
+
+
 # ---------------------------------------------------------------------------
 # YAML as PyYAML reads it
 
