@@ -17,10 +17,15 @@ Try the node's warehouse profile offline (the node's parameter YAML, its names):
     aaco_plan "$MAP" --world --start -13 -22 --goal 12 22 \
         --params-file config/warehouse.yaml --json
 
-The settings are made in this order, each over the one before: ``--preset``
-(or ``--algorithm``), ``--params-file``, the flags ``--robot-radius``,
-``--occupied-threshold``, ``--allow-unknown``, ``--algorithm`` and ``--seed``,
-then ``--set``.  The map is prepared and planned on as the node does it
+The settings are made in this order, each over the one before: the node's
+defaults (the CLI has none of its own: see "Defaults" in
+:mod:`aaco_planner.core.parameters`), ``--preset``, ``--params-file``, the
+flags ``--robot-radius``, ``--occupied-threshold``, ``--allow-unknown``,
+``--algorithm`` and ``--seed``, then ``--set``.  ``--algorithm`` sets the
+node's ``algorithm`` parameter and nothing else, as ``--set algorithm=...``
+does; ``--preset traditional`` is the paper's baseline ACO.
+
+The map is prepared and planned on as the node does it
 (:func:`aaco_planner.core.inflation.planning_grid`, then
 :class:`aaco_planner.core.planner.Planner` with the raw map for the
 clearance).
@@ -43,15 +48,16 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .core.config import CONFIG_FIELDS, PlannerConfig, PRESETS
+from .core.config import PRESETS
 from .core.endpoints import path_with_exact_ends, polyline_length_m
 from .core.errors import InvalidConfigError, InvalidMapError, NoPathError, PlanningError
 from .core.grid import GridMap
 from .core.maps import load_map_server_yaml, load_movingai_map
+from .core.parameters import (ALGORITHMS, CONFIG_GROUPS, default_values, GROUP_MAP,
+                              PARAMETER_BY_FIELD, PARAMETER_BY_NAME, PARAMETERS,
+                              value_from_text, value_problem)
 from .core.result import objective_values
-# The node's parameter table (plain Python: rclpy is imported only to declare).
-from .ros.parameters import (default_values, MAP_SETTINGS, PARAMETER_BY_NAME, PARAMETERS,
-                             PlannerSettings, settings_from_values, value_problem)
+from .core.settings import PlannerSettings, settings_from_values
 
 __all__ = ['main', 'build_parser', 'parse_set_options', 'EXIT_OK', 'EXIT_BAD_INPUT',
            'EXIT_NO_PATH']
@@ -60,23 +66,16 @@ EXIT_OK = 0
 EXIT_BAD_INPUT = 2
 EXIT_NO_PATH = 3
 
-#: ``--algorithm`` -> (preset, overrides).  ``aco`` is the paper's traditional ACO;
-#: the others start from ``--preset`` (the measured defaults unless named).
-_ALGORITHM_PRESETS = {
-    'aaco': (None, {}),
-    'aco': ('traditional', {}),
-    'astar': (None, {'algorithm': 'astar'}),
-}
-#: Core field name -> the node's parameter name (three drop their unit suffix).
-_NODE_NAME = {spec.core_field: spec.name for spec in PARAMETERS if spec.core_field is not None}
-#: The node's parameters that aaco_plan uses: the algorithm fields and the map settings.
-_USED = frozenset(_NODE_NAME.values()) | frozenset(MAP_SETTINGS)
-#: The node's other parameters (topics, queue, threads, output, ...): accepted, ignored.
+#: The parameters aaco_plan uses: the configuration and the map preparation.
+_USED = tuple(spec.name for spec in PARAMETERS
+              if spec.group in CONFIG_GROUPS or spec.group == GROUP_MAP)
+#: The node's other parameters (output, topics, queue, threads, ...): accepted, ignored.
 _NODE_ONLY = tuple(spec.name for spec in PARAMETERS if spec.name not in _USED)
-#: Without --params-file: the core's defaults, and no inflation (``--robot-radius`` 0).
-_CLI_DEFAULTS = {**default_values(),
-                 **{_NODE_NAME[field.name]: field.default for field in CONFIG_FIELDS},
-                 'robot_radius': 0.0}
+#: Core field names that --set takes besides the parameter names (``goal_tolerance_m``).
+_FIELD_ALIASES = tuple(spec.field for spec in PARAMETERS if spec.field != spec.name
+                       and spec.core_field is not None)
+#: The node's defaults, which aaco_plan shares (see Defaults in aaco_planner.core.parameters).
+_DEFAULTS = default_values()
 #: Top-level keys of a parameter file that address this node.
 _NODE_KEYS = ('aaco_planner', '/aaco_planner', '/**')
 _MAP_SERVER_SUFFIXES = ('.yaml', '.yml')
@@ -101,11 +100,11 @@ def build_parser() -> argparse.ArgumentParser:
                     '(map_server .yaml + .pgm/.png, or Moving AI .map).',
         epilog='Exit status: 0 path found, 2 bad input, 3 no path. '
                'Parameters for --params-file and --set (the node\'s names): '
-               + ', '.join(name for name in PARAMETER_BY_NAME if name in _USED)
-               + '; --set also takes the core names ' + ', '.join(
-                   core for core, node in _NODE_NAME.items() if core != node)
+               + ', '.join(_USED) + '; --set also takes the core names '
+               + ', '.join(_FIELD_ALIASES)
                + '. The node\'s other parameters are accepted and ignored: '
-               + ', '.join(_NODE_ONLY) + '.')
+               + ', '.join(_NODE_ONLY) + '. Defaults are the node\'s, with or without '
+               '--params-file.')
     parser.add_argument('map', metavar='MAP', help='map_server .yaml or Moving AI .map file')
     parser.add_argument('--start', nargs=2, metavar=('X', 'Y'), required=True,
                         help='start: cell x (column) and y (row) index of the grid, '
@@ -116,10 +115,13 @@ def build_parser() -> argparse.ArgumentParser:
                         help='--start/--goal are world coordinates [m], not cell indices')
     parser.add_argument('--robot-radius', type=float, default=None, metavar='M',
                         help='inflate obstacles by this radius [m] (the node\'s robot_radius; '
-                             'default 0, or the params file\'s)')
-    parser.add_argument('--algorithm', choices=sorted(_ALGORITHM_PRESETS), default=None,
-                        help="aaco (A*-guided ACO, default), aco (the 'traditional' preset) "
-                             'or astar (A* + smoothing only)')
+                             f'default {_DEFAULTS["robot_radius"]}, the node\'s, or the '
+                             'params file\'s; 0 plans on the map as it is)')
+    parser.add_argument('--algorithm', choices=ALGORITHMS, default=None,
+                        help='the node\'s algorithm parameter, nothing else: aaco (A*-guided '
+                             'ACO, default), aco (ACO without the A* guide and the paper\'s '
+                             'improvements) or astar (A* + smoothing only); the paper\'s '
+                             'baseline with its parameters is --preset traditional')
     parser.add_argument('--preset', choices=sorted(PRESETS), default='default',
                         help="start from this configuration: default (the measured best), "
                              "paper (the paper's A*-ACO rules), traditional (its baseline)")
@@ -127,16 +129,20 @@ def build_parser() -> argparse.ArgumentParser:
                         help='random seed (reproducible plans)')
     parser.add_argument('--params-file', metavar='FILE', default=None,
                         help="the node's parameter YAML (<node name or /**>: ros__parameters: "
-                             '...), e.g. config/warehouse.yaml; names it leaves out take the '
-                             "node's defaults (robot_radius 0.3, max_planning_time 5.0); "
-                             'checked as the node checks it (strict types: 5.0, not 5)')
+                             '...), e.g. config/warehouse.yaml; names it leaves out keep the '
+                             "node's defaults (robot_radius "
+                             f'{_DEFAULTS["robot_radius"]}, max_planning_time '
+                             f'{_DEFAULTS["max_planning_time"]}); checked as the node checks '
+                             'it (strict types: 5.0, not 5)')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                         dest='overrides',
                         help='override a parameter, e.g. --set ant_count=20 or '
                              '--set inflation_radius=0.55 (repeatable; the node\'s names or '
-                             'the core\'s; bools take true/false)')
+                             'the core\'s; bools take true/false; max_planning_time=0 makes '
+                             'a seeded plan independent of the machine\'s speed)')
     parser.add_argument('--occupied-threshold', type=int, default=None, metavar='V',
-                        help='map_server maps: occupancy >= V is an obstacle (default 65)')
+                        help='map_server maps: occupancy >= V is an obstacle (default '
+                             f'{_DEFAULTS["occupied_threshold"]})')
     parser.add_argument('--allow-unknown', action='store_true', default=None,
                         help='map_server maps: treat unknown cells as free')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
@@ -144,28 +150,6 @@ def build_parser() -> argparse.ArgumentParser:
                         help="draw map, inflation and paths to FILE (needs matplotlib: "
                              "pip install 'aaco_planner[plot]')")
     return parser
-
-
-def _parse_value(name: str, kind: type, text: str) -> Any:
-    """Convert ``text`` to ``kind``, the type of parameter ``name``."""
-    if kind is bool:
-        lowered = text.strip().lower()
-        if lowered == 'true':
-            return True
-        if lowered == 'false':
-            return False
-        raise InvalidConfigError(f'{name} is a bool: use true or false, got {text!r}')
-    if kind is int:
-        try:
-            return int(text)
-        except ValueError:
-            raise InvalidConfigError(f'{name} must be an integer, got {text!r}') from None
-    if kind is float:
-        try:
-            return float(text)
-        except ValueError:
-            raise InvalidConfigError(f'{name} must be a number, got {text!r}') from None
-    return text
 
 
 def _parsed_set_items(items: Sequence[str]) -> list[tuple[str, str, Any]]:
@@ -176,14 +160,15 @@ def _parsed_set_items(items: Sequence[str]) -> list[tuple[str, str, Any]]:
         name = name.strip()
         if not sep or not name:
             raise InvalidConfigError(f'--set expects NAME=VALUE, got {item!r}')
-        node_name = name if name in PARAMETER_BY_NAME else _NODE_NAME.get(name)
-        if node_name is None:
+        spec = PARAMETER_BY_NAME.get(name)
+        if spec is None and name in _FIELD_ALIASES:
+            spec = PARAMETER_BY_FIELD[name]
+        if spec is None:
             raise InvalidConfigError(
                 f'unknown configuration field {name!r} in --set; valid names: '
                 f'{", ".join(PARAMETER_BY_NAME)} (the node\'s) and '
-                f'{", ".join(c for c, n in _NODE_NAME.items() if c != n)} (the core\'s)')
-        parsed.append((name, node_name,
-                       _parse_value(name, PARAMETER_BY_NAME[node_name].type, text)))
+                f'{", ".join(_FIELD_ALIASES)} (the core\'s)')
+        parsed.append((name, spec.name, value_from_text(spec._replace(name=name), text)))
     return parsed
 
 
@@ -202,7 +187,9 @@ def parse_set_options(items: Sequence[str]) -> dict[str, Any]:
     -------
     dict
         ``{name: value}`` under the names as given, each value of its
-        parameter's type (an integer text is a float for a double).
+        parameter's type, read by
+        :func:`aaco_planner.core.parameters.value_from_text` (an integer text
+        is a float for a double).
 
     Raises
     ------
@@ -247,7 +234,7 @@ def _read_params_file(path_text: str | Path) -> dict[str, Any]:
     -------
     dict
         ``{name: value}`` as written, every name and value checked with the
-        node's table (:func:`aaco_planner.ros.parameters.value_problem`).
+        node's table (:func:`aaco_planner.core.parameters.value_problem`).
         The node-only names (topics, queue, threads, ...) are kept; the
         caller ignores them.
 
@@ -312,19 +299,17 @@ def _build_settings(args: argparse.Namespace) -> PlannerSettings:
     """
     Return the validated settings of the command line, as the node would hold them.
 
-    Each layer overrides the one before: the defaults (the CLI's, or with
-    ``--params-file`` the node's), the preset, the params file, the flags,
-    ``--set``.
+    Each layer overrides the one before: the node's defaults, the preset,
+    the params file, the flags, ``--set``.
     """
-    preset, base = _ALGORITHM_PRESETS[args.algorithm or 'aaco']
-    preset = preset or args.preset
-    values = dict(default_values() if args.params_file is not None else _CLI_DEFAULTS)
-    values.update({_NODE_NAME[name]: value for name, value in PRESETS[preset].items()})
+    values = default_values()
+    values.update({PARAMETER_BY_FIELD[field].name: value
+                   for field, value in PRESETS[args.preset].items()})
     if args.params_file is not None:
         values.update(_read_params_file(args.params_file))
     flags: dict[str, Any] = {}
     if args.algorithm is not None:
-        flags['algorithm'] = PlannerConfig.preset(preset, **base).algorithm
+        flags['algorithm'] = args.algorithm
     if args.robot_radius is not None:
         flags['robot_radius'] = float(args.robot_radius)
     if args.occupied_threshold is not None:

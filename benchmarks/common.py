@@ -159,15 +159,15 @@ def md_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> list[str]:
 #: Rows of Tables 1 and 2: (label, preset, overrides).
 ROWS: list[tuple[str, str, dict[str, Any]]] = [
     ('traditional ACO', 'traditional', {}),
-    ('A*-ACO', 'aaco', {}),
-    ('A* alone', 'aaco', {'algorithm': 'astar', 'smoothing': 'none'}),
-    ('A* + smoothing', 'aaco', {'algorithm': 'astar'}),
-    ('A*-ACO without A* init (1)', 'aaco', {'astar_init': False}),
-    ('A*-ACO without bidirectional heuristic (2)', 'aaco', {'heuristic': 'goal'}),
-    ('A*-ACO without smoothing (3)', 'aaco', {'smoothing': 'none'}),
-    ('A*-ACO without elite (4)', 'aaco', {'elite_weight': 0.0}),
-    ('A*-ACO without pruning (5)', 'aaco', {'pruning_k': 8}),
-    ('A*-ACO without stagnation stop', 'aaco', {'stagnation_limit': 0}),
+    ('A*-ACO', 'paper', {}),
+    ('A* alone', 'paper', {'algorithm': 'astar', 'smoothing': 'none'}),
+    ('A* + smoothing', 'paper', {'algorithm': 'astar'}),
+    ('A*-ACO without A* init (1)', 'paper', {'astar_init': False}),
+    ('A*-ACO without bidirectional heuristic (2)', 'paper', {'heuristic': 'goal'}),
+    ('A*-ACO without smoothing (3)', 'paper', {'smoothing': 'none'}),
+    ('A*-ACO without elite (4)', 'paper', {'elite_weight': 0.0}),
+    ('A*-ACO without pruning (5)', 'paper', {'pruning_k': 8}),
+    ('A*-ACO without stagnation stop', 'paper', {'stagnation_limit': 0}),
 ]
 
 

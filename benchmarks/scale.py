@@ -1,7 +1,7 @@
 """
 Planning time and memory against map size, one fresh subprocess per map.
 
-Each case plans A*-ACO (``aaco`` preset) and A* + smoothing between a stated
+Each case plans A*-ACO (``paper`` preset) and A* + smoothing between a stated
 pair of cells.  The subprocess reports the median of the repeated plans with
 the time split, the peak of ``tracemalloc`` during one extra plan (numpy
 reports its buffers to tracemalloc) and the process's peak resident set size
@@ -103,8 +103,8 @@ def _worker(name: str, repeats: int) -> dict[str, Any]:
                            'cells': int(grid.blocked.size),
                            'free': int((~grid.blocked).sum()), 'start': list(start),
                            'goal': list(goal), 'note': note}
-    for label, cfg in (('aaco', PlannerConfig.preset('aaco', seed=0)),
-                       ('astar_smooth', PlannerConfig.preset('aaco', algorithm='astar'))):
+    for label, cfg in (('aaco', PlannerConfig.preset('paper', seed=0)),
+                       ('astar_smooth', PlannerConfig.preset('paper', algorithm='astar'))):
         plan(grid, start, goal, cfg)  # warm-up
         times = []
         for _ in range(repeats):
@@ -120,7 +120,7 @@ def _worker(name: str, repeats: int) -> dict[str, Any]:
                       'iterations_run': r.iterations_run}
     rss_plan = _peak_rss_mb()
     tracemalloc.start()
-    plan(grid, start, goal, PlannerConfig.preset('aaco', seed=0))
+    plan(grid, start, goal, PlannerConfig.preset('paper', seed=0))
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     out['tracemalloc_peak_mb'] = peak / 2**20

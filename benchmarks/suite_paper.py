@@ -38,7 +38,7 @@ def run_family(family: str, map_count: int | None, seeds: int) -> dict[str, Any]
     limits = [map_limits(pm) for pm in maps]
     # Warm up imports and caches outside the measurement.
     warm = GridMap(maps[0].blocked, 1.0, 0.0, 0.0)
-    timed_plan(warm, maps[0].start, maps[0].goal, PlannerConfig.preset('aaco', seed=0))
+    timed_plan(warm, maps[0].start, maps[0].goal, PlannerConfig.preset('paper', seed=0))
     runs: dict[str, list[tuple[int, int, Any]]] = {label: [] for label, _, _ in ROWS}
     for mi, pm in enumerate(maps):
         grid = GridMap(pm.blocked, 1.0, 0.0, 0.0)

@@ -121,9 +121,10 @@ def run_movingai(quick: bool, seeds: int) -> list[dict[str, Any]]:
             any_s = time.perf_counter() - t0
             centre = graph.length(start, goal) if graph is not None else math.nan
             astar = timed_plan(grid, start, goal,
-                               PlannerConfig.preset('aaco', algorithm='astar', smoothing='none'))
-            smooth = timed_plan(grid, start, goal, PlannerConfig.preset('aaco', algorithm='astar'))
-            aaco = [timed_plan(grid, start, goal, PlannerConfig.preset('aaco', seed=k))
+                               PlannerConfig.preset('paper', algorithm='astar', smoothing='none'))
+            smooth = timed_plan(grid, start, goal,
+                                PlannerConfig.preset('paper', algorithm='astar'))
+            aaco = [timed_plan(grid, start, goal, PlannerConfig.preset('paper', seed=k))
                     for k in range(seeds)]
             cases.append({'scenario': s, 'start': start, 'goal': goal, 'any_angle': any_angle,
                           'any_angle_s': any_s, 'centre': centre, 'astar': astar,
@@ -228,7 +229,7 @@ def ros_cases(quick: bool, only: str | None = None) -> list[dict[str, Any]]:
     return out
 
 
-#: Rows of the ROS table: label, config overrides on the aaco preset.
+#: Rows of the ROS table: label, config overrides on the paper preset.
 ROS_ROWS = [
     ('A* alone', {'algorithm': 'astar', 'smoothing': 'none'}),
     ('A* + smoothing', {'algorithm': 'astar'}),
@@ -256,7 +257,7 @@ def run_ros(cases: list[dict[str, Any]], seeds: int) -> list[dict[str, Any]]:
             for k in range(seeds):      # A* rows are deterministic: repeated for timing
                 for label, overrides in ROS_ROWS:
                     rows[label].append(timed_plan(
-                        grid, start, goal, PlannerConfig.preset('aaco', **overrides, seed=k)))
+                        grid, start, goal, PlannerConfig.preset('paper', **overrides, seed=k)))
             out.append({'case': case, 'tag': tag, 'start': start, 'goal': goal,
                         'octile': octile, 'any_angle': any_angle, 'rows': rows,
                         'corners': corners})

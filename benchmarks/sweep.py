@@ -50,7 +50,7 @@ def _evaluate_all(cases, configs: list[dict[str, Any]], seeds: int) -> list[dict
         for seed in range(seeds):
             for k, overrides in enumerate(configs):
                 run = timed_plan(grid, pm.start, pm.goal,
-                                 PlannerConfig.preset('aaco', **overrides, seed=seed))
+                                 PlannerConfig.preset('paper', **overrides, seed=seed))
                 if not run.ok:
                     acc[k]['failures'] += 1
                     acc[k]['ratio'].append(math.nan)
@@ -100,7 +100,7 @@ def run_sweep(quick: bool) -> dict[str, Any]:
         for pm in bmaps.paper_maps(family, count):
             cases.append((GridMap(pm.blocked, 1.0, 0.0, 0.0), pm, map_limits(pm)))
     grid_values = QUICK_SWEEP if quick else SWEEP
-    defaults = PlannerConfig.preset('aaco')
+    defaults = PlannerConfig.preset('paper')
     keys = []
     for name, values in grid_values.items():
         # The current default is always among the values (sorted, 0 = off last).
@@ -132,7 +132,7 @@ def sweep_markdown(data: dict[str, Any]) -> list[str]:
     lines = [
         '## Sweep of the enhanced heuristic and the stagnation stop',
         '',
-        f'A*-ACO (`aaco` preset, the paper\'s other parameters) on the first {data["count"]} '
+        f'A*-ACO (`paper` preset, the paper\'s other parameters) on the first {data["count"]} '
         f'maps of each family ({data["cases"]} maps) × {data["seeds"]} seeds; one parameter '
         'varied at a time, the others at the current defaults (w_start '
         f'{d.w_start:g}, w_goal {d.w_goal:g}, epsilon {d.heuristic_epsilon:g}, gamma '

@@ -6,6 +6,7 @@ import importlib.util
 import json
 import math
 from pathlib import Path
+import re
 import subprocess
 import sys
 import time
@@ -85,10 +86,10 @@ def test_parse_set_options_types_every_field():
     ('ant_count', 'NAME=VALUE'),
     ('ant_count=2.5', 'ant_count must be an integer'),
     ('beta=high', 'beta must be a number'),
-    ('astar_init=1', 'use true or false'),
+    ('astar_init=1', 'astar_init must be a bool (true or false)'),
 ])
 def test_parse_set_options_errors(item, fragment):
-    with pytest.raises(InvalidConfigError, match=fragment):
+    with pytest.raises(InvalidConfigError, match=re.escape(fragment)):
         cli.parse_set_options([item])
 
 
@@ -478,7 +479,7 @@ def test_params_file_warehouse_profile_plans_like_a_direct_planner_call(capsys):
     from aaco_planner.core.inflation import inflate
     from aaco_planner.core.planner import Planner
     from aaco_planner.core.result import OBJECTIVE_KEYS
-    from aaco_planner.ros.parameters import settings_from_values
+    from aaco_planner.core.settings import settings_from_values
 
     code, out, err = run_json([bundled_map_path(), *WAREHOUSE_ENDS, '--params-file',
                                WAREHOUSE_PROFILE, '--seed', 4,
@@ -506,9 +507,9 @@ def test_params_file_warehouse_profile_plans_like_a_direct_planner_call(capsys):
 
 
 @requires_planner
-def test_plain_cli_plans_exactly_as_before(small_yaml, gap_map, capsys):
-    # Without the new options the CLI is what it was: core plan() on the grid inflated by
-    # --robot-radius (or on the map itself), with the preset's configuration.
+def test_plain_cli_plans_as_a_direct_planner_call(small_yaml, gap_map, capsys):
+    # Without --params-file the CLI is core plan() on the grid inflated by --robot-radius
+    # (the node's 0.3 m when not given), with the preset's configuration.
     from aaco_planner.core.config import PlannerConfig
     from aaco_planner.core.inflation import inflate
     from aaco_planner.core.maps import load_movingai_map
@@ -518,7 +519,7 @@ def test_plain_cli_plans_exactly_as_before(small_yaml, gap_map, capsys):
         (bundled_map_path(), load_map_server_yaml(bundled_map_path()).to_grid(),
          [*WAREHOUSE_ENDS, '--robot-radius', 0.3], 0.3, PlannerConfig(seed=2)),
         (small_yaml, load_map_server_yaml(small_yaml).to_grid(),
-         ['--start', 0, 0, '--goal', 6, 2], 0.0, PlannerConfig(seed=2)),
+         ['--start', 0, 0, '--goal', 6, 2], 0.3, PlannerConfig(seed=2)),
         (gap_map, load_movingai_map(gap_map), ['--start', 1, 1, '--goal', 9, 9, '--preset',
                                                'paper', '--robot-radius', 0.5],
          0.5, PlannerConfig.preset('paper', seed=2)),
@@ -526,7 +527,7 @@ def test_plain_cli_plans_exactly_as_before(small_yaml, gap_map, capsys):
     for path, grid, argv, radius, config in cases:
         code, out, err = run_json([path, *argv, '--seed', 2], capsys)
         assert code == 0, err
-        planned_on = inflate(grid, radius) if radius > 0 else grid
+        planned_on = inflate(grid, radius)
         cells = [int(v) for v in out['requested_start_cell'][::-1]], \
             [int(v) for v in out['requested_goal_cell'][::-1]]
         before = plan(planned_on, cells[0], cells[1], config)
@@ -535,6 +536,7 @@ def test_plain_cli_plans_exactly_as_before(small_yaml, gap_map, capsys):
         assert out['length_cells'] == before.length_cells
         assert out['iterations'] == before.iterations
         assert out['cost_layer'] is False and out['inflation_radius_m'] == 0.0
+        assert out['robot_radius_m'] == radius
         assert out['objective'] == pytest.approx(before.objective, rel=1e-12)
         assert out['objective_cost'] == 0.0 and out['clearance_min_m'] > 0.0
 
@@ -588,10 +590,10 @@ def test_params_file_layers_preset_file_flags_set(gap_map, tmp_path, capsys):
         code, out, err = run_json(args + ['--params-file', opened] + extra, capsys)
         assert code == 0, err
         assert out['algorithm'] == algorithm, extra
-    # Names the file leaves out take the node's defaults (robot_radius 0.3 m), not the CLI's.
+    # Names the file leaves out take the node's defaults (robot_radius 0.3 m), as without one.
     other = write_params(tmp_path / 'other.yaml', 'beta: 5.0')
     assert run_json(args + ['--params-file', other], capsys)[1]['robot_radius_m'] == 0.3
-    assert run_json(args, capsys)[1]['robot_radius_m'] == 0.0
+    assert run_json(args, capsys)[1]['robot_radius_m'] == 0.3
 
 
 @requires_yaml
@@ -658,7 +660,7 @@ def test_params_file_unusable_files_exit_2(gap_map, tmp_path, capsys, text, frag
 
 
 def test_parse_set_options_takes_the_node_names():
-    from aaco_planner.ros.parameters import PARAMETERS
+    from aaco_planner.core.parameters import PARAMETERS
 
     for spec in PARAMETERS:
         text = {bool: 'false', int: '3', float: '2.5', str: 'x'}[spec.type]
@@ -718,3 +720,65 @@ def test_params_file_without_pyyaml_says_so(gap_map, tmp_path, capsys, monkeypat
                                '--params-file', params], capsys)
     assert code == 2 and out['code'] == 'missing_dependency'
     assert 'pip install pyyaml' in err
+
+
+# ---------------------------------------------------------------------------
+# issue 24: one table, the node's defaults, --algorithm and --preset
+
+
+def _settings(argv):
+    """Return the settings aaco_plan builds from ``argv`` (no map is read)."""
+    return cli._build_settings(cli.build_parser().parse_args(
+        ['m.map', '--start', '0', '0', '--goal', '1', '1'] + [str(a) for a in argv]))
+
+
+def test_the_cli_takes_the_node_defaults():
+    from aaco_planner.core.settings import settings_from_values
+
+    node = settings_from_values({})
+    assert _settings([]) == node
+    assert (node.robot_radius_m, node.config.max_planning_time_s) == (0.3, 5.0)
+    assert node.occupied_threshold == 65
+    # --help says so.
+    text = cli.build_parser().format_help()
+    assert 'default 0.3' in ' '.join(text.split())
+    assert 'default 65' in ' '.join(text.split())
+
+
+def test_algorithm_sets_the_algorithm_parameter_and_nothing_else():
+    from aaco_planner.core.config import PlannerConfig
+    from aaco_planner.core.settings import settings_from_values
+
+    for algorithm in ('aaco', 'aco', 'astar'):
+        by_flag = _settings(['--algorithm', algorithm])
+        assert by_flag == _settings(['--set', f'algorithm={algorithm}'])
+        assert by_flag == settings_from_values({'algorithm': algorithm})  # the node's answer
+        assert by_flag.config == PlannerConfig(algorithm=algorithm,
+                                               max_planning_time_s=5.0)
+    # --algorithm aco is not the paper's baseline preset: that is --preset traditional.
+    aco, traditional = _settings(['--algorithm', 'aco']), _settings(['--preset', 'traditional'])
+    assert traditional.config == PlannerConfig.preset('traditional', max_planning_time_s=5.0)
+    assert (aco.config.ant_count, traditional.config.ant_count) == (20, 50)
+    # With a preset, --algorithm changes only the algorithm.
+    paper_astar = _settings(['--preset', 'paper', '--algorithm', 'astar'])
+    assert paper_astar.config == PlannerConfig.preset('paper', algorithm='astar',
+                                                      max_planning_time_s=5.0)
+
+
+@pytest.mark.parametrize('argv, fragment', [
+    (['--preset', 'aaco'], "invalid choice: 'aaco'"),
+    (['--algorithm', 'traditional'], "invalid choice: 'traditional'"),
+])
+def test_preset_and_algorithm_names_have_one_meaning(argv, fragment, capsys):
+    code = cli.main(['m.map', '--start', '0', '0', '--goal', '1', '1'] + argv)
+    assert code == 2
+    assert fragment in capsys.readouterr().err
+
+
+def test_importing_the_cli_loads_nothing_of_aaco_planner_ros():
+    code = ('import sys, aaco_planner.cli; '
+            'ros = sorted(m for m in sys.modules if m.startswith("aaco_planner.ros")); '
+            'print(ros); sys.exit(int(bool(ros)))')
+    done = subprocess.run([sys.executable, '-c', code], cwd=REPO, capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0, done.stdout + done.stderr

@@ -53,8 +53,17 @@ def test_paper_parameters_by_default_and_the_paper_preset():
     paper = PlannerConfig.preset('paper')
     assert (paper.heuristic, paper.astar_connectivity, paper.shortcut, paper.deposit_length,
             paper.ant_count) == ('bidirectional_enhanced', 8, 'greedy', 'raw', 50)
-    assert PlannerConfig.preset('aaco') == paper
     assert PlannerConfig.preset('default') == cfg
+
+
+def test_preset_names_have_one_meaning():
+    # 'aaco' is an algorithm (the default preset runs it), not a preset.
+    assert set(PRESETS) == {'default', 'paper', 'traditional'}
+    with pytest.raises(InvalidConfigError, match="unknown preset 'aaco'"):
+        PlannerConfig.preset('aaco')
+    assert PlannerConfig.preset('default').algorithm == 'aaco'
+    assert PlannerConfig.preset('paper').algorithm == 'aaco'
+    assert PlannerConfig.preset('traditional').algorithm == 'aco'
 
 
 @pytest.mark.parametrize('name', sorted(set(PRESETS) - {'default'}))
@@ -161,6 +170,22 @@ def test_lossless_coercion():
     assert cfg.ant_count == 5 and type(cfg.ant_count) is int
     assert cfg.beta == 3.0 and type(cfg.beta) is float
     assert cfg.seed == 7 and type(cfg.seed) is int
+    import numpy as np
+    cfg = PlannerConfig(ant_count=np.int64(6), beta=np.float32(2.5))
+    assert (cfg.ant_count, cfg.beta) == (6, 2.5)
+    assert type(cfg.ant_count) is int and type(cfg.beta) is float
+
+
+def test_defaults_are_the_tables_but_for_the_time_budget():
+    from aaco_planner.core.parameters import CONFIG_DEFAULT_CHANGES, PARAMETERS
+    config = PlannerConfig()
+    for spec in PARAMETERS:
+        if spec.core_field is None:
+            continue
+        expected = CONFIG_DEFAULT_CHANGES.get(spec.core_field, spec.default)
+        assert getattr(config, spec.core_field) == expected, spec.name
+    # No time budget by default: a seeded plan does not depend on the machine's speed.
+    assert config.max_planning_time_s == 0.0
 
 
 def test_cross_field_tau():

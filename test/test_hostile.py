@@ -496,7 +496,7 @@ def test_every_refusal_logged_once_and_unchanged_values_not_at_all(tmp_path):
         for parameter in refused:
             result = _wait(params.set_parameters([parameter]), 10.0)
             assert not result.results[0].successful, parameter.name
-        from aaco_planner.ros.parameters import PARAMETER_BY_NAME
+        from aaco_planner.core.parameters import PARAMETER_BY_NAME
 
         unchanged = Parameter('rho', Parameter.Type.DOUBLE,
                               PARAMETER_BY_NAME['rho'].default)  # its value already

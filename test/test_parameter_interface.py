@@ -14,9 +14,8 @@ import math
 
 import pytest
 
-from aaco_planner.ros import parameters as ros_parameters
-from aaco_planner.ros.parameters import PARAMETER_BY_NAME
-from aaco_planner.ros.parameters import value_problem
+from aaco_planner.core.parameters import PARAMETER_BY_NAME
+from aaco_planner.core.parameters import value_problem
 
 #: (name, type, default, min, max, choices, min_exclusive, read_only, allow_empty,
 #:  additional_constraints), as at 1bfda92.
@@ -163,6 +162,8 @@ def test_table_row_is_as_at_1bfda92(row):
 def test_declaration_is_as_at_1bfda92(row):
     pytest.importorskip('rcl_interfaces')
     from rcl_interfaces.msg import ParameterType
+
+    from aaco_planner.ros import parameters as ros_parameters
 
     name, kind, default, low, high, _, _, read_only, _, constraints = row
     declared = {entry[0]: entry for entry in ros_parameters.declarations()}

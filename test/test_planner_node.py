@@ -362,7 +362,7 @@ def test_the_node_prepares_its_map_with_the_shared_planning_grid(monkeypatch):
     # cannot drift.  _build_map_state uses nothing of the node, so no node is started.
     from aaco_planner.core.inflation import planning_grid
     from aaco_planner.ros import planner_node
-    from aaco_planner.ros.parameters import settings_from_values
+    from aaco_planner.core.settings import settings_from_values
 
     calls = []
 

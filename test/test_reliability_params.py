@@ -161,7 +161,7 @@ def _get(session, names):
 
 
 def _declared_type(name: str):
-    from aaco_planner.ros.parameters import PARAMETER_BY_NAME
+    from aaco_planner.core.parameters import PARAMETER_BY_NAME
 
     return {bool: T.BOOL, int: T.INTEGER, float: T.DOUBLE,
             str: T.STRING}[PARAMETER_BY_NAME[name].type]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from aaco_planner.ros.parameters import PARAMETER_BY_NAME
+from aaco_planner.core.parameters import PARAMETER_BY_NAME
 
 yaml = pytest.importorskip('yaml')
 

@@ -9,7 +9,7 @@ Typical use::
                   config=PlannerConfig(seed=1))
 """
 
-from .config import CONFIG_FIELDS, ConfigField, PlannerConfig, PRESETS, validation_problems
+from .config import CONFIG_FIELDS, PlannerConfig, PRESETS, validation_problems
 from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidConfigError,
                      InvalidMapError, NoPathError, PlanningCancelledError, PlanningError,
                      PlanningTimeoutError, StartOccupiedError, StartOutsideMapError)
@@ -17,7 +17,7 @@ from .grid import DEFAULT_MAX_MAP_CELLS, GridMap
 from .result import PlanResult, STATUS_SUCCESS, STATUS_TIMEOUT
 
 __all__ = [
-    'CONFIG_FIELDS', 'ConfigField', 'PlannerConfig', 'PRESETS', 'validation_problems',
+    'CONFIG_FIELDS', 'PlannerConfig', 'PRESETS', 'validation_problems',
     'GoalOccupiedError', 'GoalOutsideMapError', 'InvalidConfigError', 'InvalidMapError',
     'NoPathError', 'PlanningCancelledError', 'PlanningError', 'PlanningTimeoutError',
     'StartOccupiedError',

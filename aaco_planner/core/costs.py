@@ -28,11 +28,14 @@ from .errors import InvalidConfigError, InvalidMapError
 from .jit import kernel, register_warm_up
 from .line_of_sight import kernel_array
 
-__all__ = ['MAX_COST', 'cost_from_occupancy', 'cost_layer', 'distance_to_obstacles',
-           'inflation_cost']
+__all__ = ['MAX_COST', 'DEFAULT_OCCUPIED_THRESHOLD', 'cost_from_occupancy', 'cost_layer',
+           'distance_to_obstacles', 'inflation_cost']
 
 #: The largest float32 below 1: the cost of cells inside the robot radius.
 MAX_COST = float(np.nextafter(np.float32(1.0), np.float32(0.0)))
+#: OccupancyGrid values at or above it are obstacles: map_server's occupied_thresh 0.65 on
+#: the 0..100 scale.  The one place of this default (here, as grid.py imports this module).
+DEFAULT_OCCUPIED_THRESHOLD = 65
 
 # A cell exactly at the inflation radius (e.g. 11 cells x 0.05 m = 0.55 m) is
 # inside it despite the rounding of ``cells * resolution``.
@@ -234,7 +237,9 @@ def inflation_cost(distance_m: ArrayLike, robot_radius_m: float, inflation_radiu
     return cost.astype(np.float32)
 
 
-def cost_from_occupancy(values: ArrayLike, occupied_threshold: int = 65) -> NDArray[np.float32]:
+def cost_from_occupancy(
+        values: ArrayLike,
+        occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD) -> NDArray[np.float32]:
     """
     Read OccupancyGrid values below the occupied threshold as a cost.
 

@@ -19,11 +19,11 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .costs import cost_from_occupancy
+from .costs import cost_from_occupancy, DEFAULT_OCCUPIED_THRESHOLD
 from .errors import InvalidMapError
 
-__all__ = ['GridMap', 'DEFAULT_MAX_MAP_CELLS', 'MIN_RESOLUTION_M', 'MAX_RESOLUTION_M',
-           'MAX_ABS_COORDINATE_M', 'occupancy_to_blocked']
+__all__ = ['GridMap', 'DEFAULT_MAX_MAP_CELLS', 'DEFAULT_OCCUPIED_THRESHOLD', 'MIN_RESOLUTION_M',
+           'MAX_RESOLUTION_M', 'MAX_ABS_COORDINATE_M', 'occupancy_to_blocked']
 
 #: Largest map accepted by default (cells), about 8000 x 8000.
 DEFAULT_MAX_MAP_CELLS = 64_000_000
@@ -34,7 +34,8 @@ MAX_RESOLUTION_M = 1e3
 MAX_ABS_COORDINATE_M = 1e7
 
 
-def occupancy_to_blocked(values: NDArray[np.int8], *, occupied_threshold: int = 65,
+def occupancy_to_blocked(values: NDArray[np.int8], *,
+                         occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD,
                          allow_unknown: bool = False) -> NDArray[np.bool_]:
     """
     Turn OccupancyGrid values into a blocked mask.
@@ -149,7 +150,8 @@ class GridMap:
     @classmethod
     def from_occupancy(cls, data: ArrayLike, width: int, height: int, resolution_m: float,
                        origin_x_m: float = 0.0, origin_y_m: float = 0.0,
-                       origin_yaw_rad: float = 0.0, *, occupied_threshold: int = 65,
+                       origin_yaw_rad: float = 0.0, *,
+                       occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD,
                        allow_unknown: bool = False,
                        max_cells: int = DEFAULT_MAX_MAP_CELLS) -> GridMap:
         """

@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import InvalidMapError
-from .grid import DEFAULT_MAX_MAP_CELLS, GridMap
+from .grid import DEFAULT_MAX_MAP_CELLS, DEFAULT_OCCUPIED_THRESHOLD, GridMap
 
 __all__ = [
     'MAP_MODES',
@@ -126,7 +126,8 @@ class MapServerMap:
         """Return the number of columns (x) [cells]."""
         return int(self.data.shape[1])
 
-    def to_grid(self, occupied_threshold: int = 65, allow_unknown: bool = False) -> GridMap:
+    def to_grid(self, occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD,
+                allow_unknown: bool = False) -> GridMap:
         """
         Return the blocked/free :class:`GridMap` of this map.
 

@@ -30,6 +30,7 @@ from std_msgs.msg import Header
 
 from aaco_planner.core.errors import InvalidMapError
 from aaco_planner.core.grid import DEFAULT_MAX_MAP_CELLS
+from aaco_planner.core.grid import DEFAULT_OCCUPIED_THRESHOLD
 from aaco_planner.core.grid import GridMap
 
 __all__ = ['QUATERNION_NORM_TOLERANCE', 'yaw_from_quaternion', 'quaternion_from_yaw',
@@ -144,7 +145,8 @@ def _float32_decimal(value: float) -> float:
     return float(str(np.float32(value)))
 
 
-def grid_from_occupancy_grid(msg: OccupancyGrid, *, occupied_threshold: int = 65,
+def grid_from_occupancy_grid(msg: OccupancyGrid, *,
+                             occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD,
                              allow_unknown: bool = False,
                              max_cells: int = DEFAULT_MAX_MAP_CELLS) -> GridMap:
     """

@@ -134,10 +134,17 @@ from aaco_planner.core.errors import PlanningError
 from aaco_planner.core.errors import StartOutsideMapError
 from aaco_planner.core.grid import GridMap
 from aaco_planner.core.inflation import planning_grid
+from aaco_planner.core.parameters import PARAMETER_BY_NAME
+from aaco_planner.core.parameters import PARAMETERS
+from aaco_planner.core.parameters import value_problem
 from aaco_planner.core.planner import Planner
 from aaco_planner.core.result import objective_values
 from aaco_planner.core.result import PlanResult
 from aaco_planner.core.result import STATUS_TIMEOUT
+from aaco_planner.core.settings import PlannerSettings
+from aaco_planner.core.settings import settings_from_values
+from aaco_planner.core.settings import validation_problems
+from aaco_planner.core.settings import validation_problems_for_set
 from aaco_planner.ros.conversions import grid_from_occupancy_grid
 from aaco_planner.ros.conversions import occupancy_grid_from_grid
 from aaco_planner.ros.conversions import path_from_waypoints
@@ -147,13 +154,6 @@ from aaco_planner.ros.conversions import same_occupancy_grid
 from aaco_planner.ros.conversions import spacing_for_pose_cap
 from aaco_planner.ros.conversions import yaw_from_quaternion
 from aaco_planner.ros.parameters import declarations
-from aaco_planner.ros.parameters import PARAMETER_BY_NAME
-from aaco_planner.ros.parameters import PARAMETERS
-from aaco_planner.ros.parameters import PlannerSettings
-from aaco_planner.ros.parameters import settings_from_values
-from aaco_planner.ros.parameters import validation_problems
-from aaco_planner.ros.parameters import validation_problems_for_set
-from aaco_planner.ros.parameters import value_problem
 
 __all__ = ['AacoPlannerNode', 'ParameterError', 'NoMapError', 'NoStartError', 'WrongFrameError',
            'InvalidRequestError', 'MemoryBudgetError', 'PathTooLongError', 'PlanOutcome',
