@@ -120,7 +120,7 @@ def test_aco_forces_traditional_switches():
     assert effective_config(aaco) == aaco
 
 
-@pytest.mark.parametrize('preset', ['aaco', 'traditional'])
+@pytest.mark.parametrize('preset', ['paper', 'traditional'])
 def test_presets_plan(preset):
     grid = _connected(2, 12)
     result = plan(grid, (0, 0), (11, 11), PlannerConfig.preset(preset, seed=3, ant_count=10,

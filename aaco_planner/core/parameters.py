@@ -1,12 +1,12 @@
 """
-Every parameter of aaco_planner: one table, one coercion, the generated docs.
+Every parameter of aaco_planner: one table and one coercion.
 
 :data:`PARAMETERS` is the one table of the planner's 56 parameters: the
 algorithm configuration (:class:`~aaco_planner.core.config.PlannerConfig` is
 made from its rows), the map preparation, the output and the ROS node's own
 ones.  The ROS layer builds its parameter descriptors from it, the node's
 settings snapshot (:mod:`aaco_planner.core.settings`), ``aaco_plan`` and the
-docs (:func:`markdown_table`, :func:`defaults_yaml`) read it too.  Each row
+docs (:mod:`aaco_planner.core.parameter_docs`) read it too.  Each row
 (:class:`ParameterSpec`) has its parameter name, type, default, meaning,
 range or choices, mutability and group.
 
@@ -42,7 +42,8 @@ settings snapshot, under their ``field`` name (``robot_radius_m``, ...).
 Defaults
 --------
 There is one set of defaults, the node's: the rows' ``default``.
-``aaco_plan`` shares all of them, with or without ``--params-file``
+``aaco_plan`` has none of its own and differs in nothing: it shares all of
+them, with or without ``--params-file``
 (robot_radius 0.3 m, max_planning_time 5 s, ...), so that it answers an input
 as the node does; ``--set max_planning_time=0`` gives a plan that does not
 depend on the machine's speed.  The one deliberate difference is
