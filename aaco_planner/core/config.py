@@ -115,11 +115,12 @@ PlannerConfig.__doc__ = """
 
 def validation_problems(values: dict[str, Any]) -> list[str]:
     """
-    Return every range and cross-field problem of a ``{name: value}`` dict.
+    Return every range and cross-field problem of a ``{field: value}`` dict.
 
-    Missing names take their defaults, so a partial dict can be checked.  An
-    empty list means the values are valid.  The ROS layer calls this for
-    ``ros2 param set`` and start-up parameters.
+    Keys are PlannerConfig field names.  Missing names take their defaults,
+    so a partial dict can be checked.  An empty list means the values are
+    valid.  :func:`aaco_planner.core.settings.validation_problems` checks a
+    set of parameter names (the node's sets, parameter files) with it.
     """
     merged = {f.name: f.default for f in CONFIG_FIELDS}
     merged.update(values)
