@@ -30,7 +30,7 @@ from PIL import UnidentifiedImageError
 import yaml
 
 from aaco_planner.core.errors import InvalidMapError
-from aaco_planner.core.grid import DEFAULT_MAX_MAP_CELLS, GridMap
+from aaco_planner.core.grid import DEFAULT_MAX_MAP_CELLS, DEFAULT_OCCUPIED_THRESHOLD, GridMap
 
 __all__ = ['MAP_MODES', 'MapServerMap', 'load_map_server_yaml', 'occupancy_from_grey']
 
@@ -100,7 +100,8 @@ class MapServerMap:
         """Return the number of columns (x) [cells]."""
         return int(self.data.shape[1])
 
-    def to_grid(self, occupied_threshold: int = 65, allow_unknown: bool = False) -> GridMap:
+    def to_grid(self, occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD,
+                allow_unknown: bool = False) -> GridMap:
         """
         Return the blocked/free :class:`GridMap` of this map.
 
