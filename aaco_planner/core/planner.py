@@ -44,8 +44,8 @@ from .astar import astar, path_length
 from .colony import (ColonyOutcome, make_region, make_region_from_field, padded_free,
                      run_colony)
 from .config import PlannerConfig, PRESETS
-from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidMapError, NoPathError,
-                     PlanningError,                      StartOccupiedError, StartOutsideMapError)
+from .errors import (cell_text, GoalOccupiedError, GoalOutsideMapError, InvalidMapError,
+                     NoPathError, PlanningError, StartOccupiedError, StartOutsideMapError)
 from .field import cost_to_go, descend
 from .grid import GridMap
 from .heuristics import HEURISTIC_REGISTRY
@@ -172,7 +172,7 @@ def _check_cell(grid: GridMap, cell: Sequence[int], which: str) -> tuple[int, in
     row, col = int(row), int(col)
     if not grid.contains(row, col):
         raise error(f'{which} cell (row {row}, col {col}) is outside the {grid.height} x '
-                    f'{grid.width} (rows x cols) map')
+                    f'{grid.width} (rows x cols) map', cell=(row, col))
     return row, col
 
 
@@ -484,8 +484,9 @@ class Planner:
                 return replace(result, reason=f'{result.reason} (the coarse grid closed the '
                                               f'way; planned at full resolution)')
             raise NoPathError(
-                f'no path from cell {_cell_text(ends.start)} to cell {_cell_text(ends.goal)}: '
-                f'they are not connected on the inflated map') from None
+                f'no path from cell {cell_text(ends.start, self.grid)} to cell '
+                f'{cell_text(ends.goal, self.grid)}: they are not connected on the inflated map',
+                start_cell=ends.start, goal_cell=ends.goal) from None
         outcome = self._colony(pgrid, guide, config, stop, times, pheromone)
         return self._select(ends, pgrid, guide, outcome, config, notes, times, t_begin,
                             should_stop, budget_s, pheromone)
@@ -501,17 +502,19 @@ class Planner:
         start = nearest_free_cell(grid.blocked, requested_start, config.start_escape_m / res)
         if start is None:
             raise StartOccupiedError(
-                f'start cell {_cell_text(requested_start)} is blocked and no free cell lies '
-                f'within start_escape_m = {config.start_escape_m} m')
+                f'start cell {cell_text(requested_start, grid)} is blocked and no free cell '
+                f'lies within start_escape_m = {config.start_escape_m} m',
+                cell=requested_start, radius_m=config.start_escape_m)
         goal = nearest_free_cell(grid.blocked, requested_goal, config.goal_tolerance_m / res)
         if goal is None:
             raise GoalOccupiedError(
-                f'goal cell {_cell_text(requested_goal)} is blocked and no free cell lies '
-                f'within goal_tolerance_m = {config.goal_tolerance_m} m')
+                f'goal cell {cell_text(requested_goal, grid)} is blocked and no free cell '
+                f'lies within goal_tolerance_m = {config.goal_tolerance_m} m',
+                cell=requested_goal, radius_m=config.goal_tolerance_m)
         if start != requested_start:
-            notes.append(f'start moved to free cell {_cell_text(start)}')
+            notes.append(f'start moved to free cell {cell_text(start, grid)}')
         if goal != requested_goal:
-            notes.append(f'goal moved to free cell {_cell_text(goal)}')
+            notes.append(f'goal moved to free cell {cell_text(goal, grid)}')
         return _Endpoints(start, goal, requested_start, requested_goal)
 
     def _planning_grid(self, ends: _Endpoints, config: PlannerConfig,
