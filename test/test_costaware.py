@@ -18,7 +18,8 @@ from aaco_planner.core.inflation import inflate
 from aaco_planner.core.line_of_sight import segments_cost
 from aaco_planner.core.objective import (cell_path_objective, mean_inflation_cost,
                                          path_clearance, path_objective)
-from aaco_planner.core.planner import coarsen_cost, plan, plan_world, Planner
+from aaco_planner.core.planner import coarsen_cost, plan, Planner
+from aaco_planner.core.request import plan_request, prepare_map
 
 RES = 0.05
 RADIUS = 0.1
@@ -256,8 +257,12 @@ def test_result_fields_without_and_with_the_raw_map():
     assert (known.clearance_min_m, known.clearance_mean_m) == \
         path_clearance(known.waypoints_world, raw)
     assert known.clearance_min_m <= known.clearance_mean_m
-    world = plan_world(grid, grid.cell_to_world(5, 10), grid.cell_to_world(5, 50),
-                       PlannerConfig(seed=1), raw_grid=raw)
+    # The request path prepares the same grid and gives its planner the raw map.
+    ready = prepare_map(raw, robot_radius_m=RADIUS, inflation_radius_m=INFLATION,
+                        cost_scaling_factor=CSF)
+    assert np.array_equal(ready.grid.blocked, grid.blocked)
+    world = plan_request(ready, grid.cell_to_world(5, 10), grid.cell_to_world(5, 50),
+                         PlannerConfig(seed=1)).result
     assert world.clearance_min_m == known.clearance_min_m
     same = plan(grid, (5, 10), (5, 10), PlannerConfig(seed=1), raw_grid=raw)
     assert same.objective == 0.0 and same.clearance_min_m > 0.0

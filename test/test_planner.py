@@ -1,4 +1,4 @@
-"""Tests of aaco_planner.core.planner: the plan() / plan_world() facade."""
+"""Tests of aaco_planner.core.planner: the plan() facade (world points: test_request.py)."""
 
 from __future__ import annotations
 
@@ -15,8 +15,7 @@ from aaco_planner.core import (GoalOccupiedError, GoalOutsideMapError, GridMap, 
 from aaco_planner.core.astar import astar, path_length
 from aaco_planner.core.errors import PlanningTimeoutError
 from aaco_planner.core.line_of_sight import segments_clear
-from aaco_planner.core.planner import coarsen, effective_config, nearest_free_cell, plan, \
-    plan_world
+from aaco_planner.core.planner import coarsen, effective_config, nearest_free_cell, plan
 from aaco_planner.core.smoothing import path_is_clear
 
 
@@ -434,7 +433,7 @@ def test_corridor_paths_clear(radius):
 
 
 # ---------------------------------------------------------------------------
-# Inputs and plan_world
+# Inputs
 
 
 def test_inputs_not_mutated():
@@ -447,49 +446,6 @@ def test_inputs_not_mutated():
     assert np.array_equal(grid.blocked, blocked_before)
     assert start == [0, 0] and goal.tolist() == [14, 14]
     assert cfg.as_dict() == cfg_before
-
-
-def test_plan_world():
-    grid = _connected(8, 15, res=0.2, origin=(-1.0, 2.0))
-    sx, sy = grid.cell_to_world(0, 0)
-    gx, gy = grid.cell_to_world(14, 14)
-    # Off-centre points in the same cells plan the same cells.
-    result = plan_world(grid, (sx + 0.05, sy - 0.09), (gx - 0.09, gy + 0.05),
-                        PlannerConfig(**FAST))
-    assert result.requested_start_cell == (0, 0) and result.requested_goal_cell == (14, 14)
-    assert_consistent(grid, result)
-    assert result.waypoints_world[0].tolist() == pytest.approx([sx, sy])
-    assert result.waypoints_world[-1].tolist() == pytest.approx([gx, gy])
-    same = plan(grid, (0, 0), (14, 14), PlannerConfig(**FAST))
-    assert np.array_equal(same.waypoints_cells, result.waypoints_cells)
-
-
-@pytest.mark.parametrize('point', [(-1.01, 2.5), (2.0, 1.99), (1.99, 5.0), (100.0, 100.0)])
-def test_plan_world_outside(point):
-    grid = _connected(8, 15, res=0.2, origin=(-1.0, 2.0))
-    with pytest.raises(StartOutsideMapError, match='outside'):
-        plan_world(grid, point, (0.0, 3.0))
-    with pytest.raises(GoalOutsideMapError, match='outside'):
-        plan_world(grid, (-0.9, 2.1), point)
-
-
-@pytest.mark.parametrize('point', [(float('nan'), 3.0), (0.0, float('inf')), ('a', 'b'),
-                                   (1.0,), None])
-def test_plan_world_bad_points(point):
-    grid = _connected(8, 15, res=0.2, origin=(-1.0, 2.0))
-    with pytest.raises(StartOutsideMapError):
-        plan_world(grid, point, (0.0, 3.0))
-    with pytest.raises(GoalOutsideMapError):
-        plan_world(grid, (-0.9, 2.1), point)
-
-
-@pytest.mark.parametrize('point', [(1e308, 0.1), (0.1, -1e308)])
-def test_plan_world_huge_coordinates(point):
-    grid = GridMap(np.zeros((5, 5), dtype=bool), 0.05)
-    with pytest.raises(StartOutsideMapError):
-        plan_world(grid, point, (0.1, 0.1))
-    with pytest.raises(GoalOutsideMapError):
-        plan_world(grid, (0.1, 0.1), point)
 
 
 _NOTHING_LEFT_TO_COMPILE = r'''

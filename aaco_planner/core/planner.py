@@ -57,7 +57,7 @@ from .scratch import ScratchPool
 from .smoothing import OptimalProgramme, path_is_clear, smooth_path, smooth_paths
 from .stop import StopSignal
 
-__all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell',
+__all__ = ['Planner', 'ReplanCache', 'plan', 'nearest_free_cell',
            'effective_config', 'coarsen', 'coarsen_cost']
 
 # What algorithm='aco' forces off (the paper's baseline); its colony parameters stay.
@@ -1057,34 +1057,3 @@ def _is_move(blocked: NDArray[np.bool_], a: tuple[int, int], b: tuple[int, int])
 
 def _cell_text(cell: tuple[int, int]) -> str:
     return f'(row {cell[0]}, col {cell[1]})'
-
-
-def plan_world(grid: GridMap, start_xy_m: Sequence[float], goal_xy_m: Sequence[float],
-               config: PlannerConfig | None = None, **kwargs) -> PlanResult:
-    """
-    Plan between world points [m]; see :func:`plan` (``kwargs`` go to it).
-
-    Raises
-    ------
-    StartOutsideMapError, GoalOutsideMapError
-        A point is not finite or lies outside the map.
-
-    """
-    cells = []
-    for which, point, error in (('start', start_xy_m, StartOutsideMapError),
-                                ('goal', goal_xy_m, GoalOutsideMapError)):
-        try:
-            x, y = (float(v) for v in point)
-        except (TypeError, ValueError):
-            raise error(f'{which} must be an (x, y) pair in metres, got {point!r}') from None
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise error(f'{which} ({x}, {y}) m is not finite')
-        row, col = grid.world_to_cell(x, y)
-        if not grid.contains(row, col):
-            raise error(f'{which} ({x:.3f}, {y:.3f}) m is outside the map '
-                        f'(x {grid.origin_x_m:.3f}..'
-                        f'{grid.origin_x_m + grid.width * grid.resolution_m:.3f} m, '
-                        f'y {grid.origin_y_m:.3f}..'
-                        f'{grid.origin_y_m + grid.height * grid.resolution_m:.3f} m)')
-        cells.append((row, col))
-    return plan(grid, cells[0], cells[1], config, **kwargs)
