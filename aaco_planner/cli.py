@@ -20,10 +20,10 @@ Try the node's warehouse profile offline (the node's parameter YAML, its names):
 The settings are made in this order, each over the one before: ``--preset``
 (or ``--algorithm``), ``--params-file``, the flags ``--robot-radius``,
 ``--occupied-threshold``, ``--allow-unknown``, ``--algorithm`` and ``--seed``,
-then ``--set``.  The map is prepared and planned on as the node does it
-(:func:`aaco_planner.core.inflation.planning_grid`, then
-:class:`aaco_planner.core.planner.Planner` with the raw map for the
-clearance).
+then ``--set``.  The map is prepared and the request answered by the node's
+request path (:func:`aaco_planner.core.request.prepare_map` and
+:func:`aaco_planner.core.request.plan_request`), so the node and ``aaco_plan``
+give one input the same answer: the same polyline, reason and code.
 
 Exit status: 0 with a path, 2 for bad input (arguments, map, configuration,
 start/goal outside the map or occupied), 3 when no path exists.
@@ -44,11 +44,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from .core.config import CONFIG_FIELDS, PlannerConfig, PRESETS
-from .core.endpoints import path_with_exact_ends, polyline_length_m
 from .core.errors import InvalidConfigError, InvalidMapError, NoPathError, PlanningError
 from .core.grid import GridMap
 from .core.maps import load_map_server_yaml, load_movingai_map
-from .core.result import objective_values
+from .core.request import bounds_text, PreparedMap, RequestOutcome
+from .core.result import objective_values, PlanResult
 # The node's parameter table (plain Python: rclpy is imported only to declare).
 from .ros.parameters import (default_values, MAP_SETTINGS, PARAMETER_BY_NAME, PARAMETERS,
                              PlannerSettings, settings_from_values, value_problem)
@@ -355,35 +355,26 @@ def _load_grid(path_text: str, settings: PlannerSettings) -> tuple[GridMap, str]
 
 def _extent_text(grid: GridMap) -> str:
     """Return the map's extent in metres and cells, for "outside the map" messages."""
-    x_max = grid.origin_x_m + grid.width * grid.resolution_m
-    y_max = grid.origin_y_m + grid.height * grid.resolution_m
-    return (f'x {grid.origin_x_m:.3f}..{x_max:.3f} m, y {grid.origin_y_m:.3f}..{y_max:.3f} m; '
-            f'cells x 0..{grid.width - 1}, y 0..{grid.height - 1}')
+    return f'{bounds_text(grid)}; cells x 0..{grid.width - 1}, y 0..{grid.height - 1}'
 
 
-def _point_to_cell(grid: GridMap, values: Sequence[str], world: bool,
-                   what: str) -> tuple[tuple[int, int], tuple[float, float]]:
+def _request_point(grid: GridMap, values: Sequence[str], world: bool,
+                   what: str) -> tuple[float, float]:
     """
-    Turn ``--start``/``--goal`` X Y into a ``(row, col)`` cell and its exact world point.
+    Turn ``--start``/``--goal`` X Y into the exact world point of the request.
 
-    A point outside the map is refused here, with the point as given (not a
-    clamped cell) and the map's extent.  In cell mode the world point is the
-    cell's centre.
+    With ``--world`` the numbers are the point [m]; the request path checks
+    it (finite, inside the map).  In cell mode they are a cell's x (column)
+    and y (row), refused here when outside the map (with the cell as given
+    and the map's extent); the point is the cell's centre.
     """
-    code = 'start_outside_map' if what == 'start' else 'goal_outside_map'
     if world:
         try:
             x_m, y_m = (float(v) for v in values)
         except ValueError:
             raise _UsageError(f'--{what} X Y must be numbers [m], got {" ".join(values)}') \
                 from None
-        if not (math.isfinite(x_m) and math.isfinite(y_m)):
-            raise _UsageError(f'--{what} must be finite, got {" ".join(values)}')
-        cell = grid.world_to_cell(x_m, y_m)
-        if not grid.contains(*cell):
-            raise _UsageError(f'{what} ({x_m:.3f}, {y_m:.3f}) m is outside the map '
-                              f'({_extent_text(grid)})', code)
-        return cell, (x_m, y_m)
+        return x_m, y_m
     try:
         x, y = (int(v) for v in values)
     except ValueError:
@@ -392,9 +383,23 @@ def _point_to_cell(grid: GridMap, values: Sequence[str], world: bool,
             f'got {" ".join(values)}') from None
     if not grid.contains(y, x):
         x_m, y_m = grid.cell_to_world(y, x)
+        code = 'start_outside_map' if what == 'start' else 'goal_outside_map'
         raise _UsageError(f'{what} cell x={x} y={y} (centre ({x_m:.3f}, {y_m:.3f}) m) is '
                           f'outside the map ({_extent_text(grid)})', code)
-    return (y, x), grid.cell_to_world(y, x)
+    return grid.cell_to_world(y, x)
+
+
+def _same_cell_result(outcome: RequestOutcome, grid: GridMap, time_s: float) -> PlanResult:
+    """Return the same-cell answer (no search ran) as a result for the JSON and the picture."""
+    cell = grid.world_to_cell(*outcome.points_xy[0])
+    cells = np.array([cell], dtype=np.intp)
+    return PlanResult(
+        status=outcome.code, reason=outcome.reason, raw_cells=cells, waypoints_cells=cells,
+        waypoints_world=outcome.points_xy, length_cells=0.0, length_m=outcome.length_m,
+        raw_length_cells=0.0, astar_length_cells=None, iterations=0, iterations_run=0,
+        best_length_per_iteration=np.zeros(0), dead_ants=0, time_astar_s=0.0,
+        time_colony_s=0.0, time_smoothing_s=0.0, time_total_s=time_s, start_cell=cell,
+        goal_cell=cell, requested_start_cell=cell, requested_goal_cell=cell, source='')
 
 
 def _xy(cell: Sequence[int]) -> list[int]:
@@ -410,8 +415,8 @@ def _finite_or_none(value: float | None) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _result_json(result, grid: GridMap, planning: GridMap, args: argparse.Namespace,
-                 kind: str, settings: PlannerSettings,
+def _result_json(result: PlanResult, grid: GridMap, planning: GridMap,
+                 args: argparse.Namespace, kind: str, settings: PlannerSettings,
                  startup_s: float = 0.0) -> dict[str, Any]:
     """
     Return the ``--json`` object of a successful plan.
@@ -423,7 +428,9 @@ def _result_json(result, grid: GridMap, planning: GridMap, args: argparse.Namesp
     start to the exact goal (what the node publishes); ``length_cells`` is
     the planner's length between cell centres.  The objective J, its parts
     and the clearance are the node's ``/diagnostics`` values (of the plan's
-    waypoints; ``null`` where the node says ``nan``).
+    waypoints; ``null`` where the node says ``nan``).  The same-cell answer
+    (no search) has one cell, zero counts and an empty ``source``, as the
+    node's diagnostics.
     """
     config = settings.config
     waypoints = np.asarray(result.waypoints_cells).reshape(-1, 2)
@@ -473,8 +480,11 @@ def _result_json(result, grid: GridMap, planning: GridMap, args: argparse.Namesp
     }
 
 
-def _summary(result, grid: GridMap) -> str:
+def _summary(result: PlanResult, grid: GridMap) -> str:
     """Return a short human-readable account of the plan."""
+    if not result.source:  # the same-cell answer: no search ran
+        return (f'{result.status}: {result.reason}: a straight segment of '
+                f'{result.length_m:.3f} m, no search')
     astar = result.astar_length_cells
     astar_text = f', A* {astar:.2f}' if astar is not None and math.isfinite(astar) else ''
     lines = [
@@ -545,21 +555,27 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     started = time.perf_counter()
     from .core import jit
-    from .core.inflation import planning_grid
-    from .core.planner import Planner
+    from .core.request import plan_request, prepare_map
     jit.warm_up()  # compile or load the kernels here, so time_s is the plan alone
     startup_s = time.perf_counter() - started
 
     try:
         settings = _build_settings(args)
         grid, kind = _load_grid(args.map, settings)
-        start_rc, start_xy = _point_to_cell(grid, args.start, args.world, 'start')
-        goal_rc, goal_xy = _point_to_cell(grid, args.goal, args.world, 'goal')
-        # As the node: the cost layer and the inflation, then a Planner that knows the raw
-        # map (for the clearance).  One plan: no replan cache.
-        planning = planning_grid(grid, settings.robot_radius_m, settings.inflation_radius_m,
-                                 settings.cost_scaling_factor)
-        result = Planner(planning, raw_grid=grid).plan(start_rc, goal_rc, settings.config)
+        start_xy = _request_point(grid, args.start, args.world, 'start')
+        goal_xy = _request_point(grid, args.goal, args.world, 'goal')
+        # The node's request path: the map's memory estimate, cost layer and inflation, then
+        # the request (bounds, start = goal, same cell, memory, plan, exact ends).  One plan:
+        # no replan cache.
+        prepared: PreparedMap = prepare_map(
+            grid, robot_radius_m=settings.robot_radius_m,
+            inflation_radius_m=settings.inflation_radius_m,
+            cost_scaling_factor=settings.cost_scaling_factor,
+            max_planning_memory_mb=settings.max_planning_memory_mb, config=settings.config)
+        asked = time.perf_counter()
+        outcome = plan_request(prepared, start_xy, goal_xy, settings.config,
+                               max_planning_memory_mb=settings.max_planning_memory_mb)
+        answer_s = time.perf_counter() - asked
     except _UsageError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT, args, exc.code)
     except NoPathError as exc:
@@ -567,10 +583,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PlanningError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT, args, exc.code)
 
-    # The same ends as the node's Path: the exact points, no sub-cell hooks.
-    polyline = path_with_exact_ends(planning, result.waypoints_world, start_xy, goal_xy)
-    result = dataclasses.replace(result, waypoints_world=polyline,
-                                 length_m=polyline_length_m(polyline))
+    planning = prepared.grid
+    if outcome.result is None:
+        result = _same_cell_result(outcome, planning, answer_s)
+    else:
+        # The node's Path: the polyline from the exact start to the exact goal.
+        result = dataclasses.replace(outcome.result, status=outcome.code,
+                                     reason=outcome.reason, waypoints_world=outcome.points_xy,
+                                     length_m=outcome.length_m)
 
     if args.png is not None:
         from .plotting import save_plan_png
