@@ -346,20 +346,11 @@ def test_publish_pheromone_sends_the_last_plans_pheromone(session, params):
     assert msg.header.frame_id == 'map'
 
 
-def test_core_cells_are_labelled_with_row_col_and_metres():
-    from aaco_planner.core.grid import GridMap
-    from aaco_planner.ros.planner_node import _label_cells
-
-    grid = GridMap(np.zeros((500, 300), dtype=bool), 0.01, origin_x_m=1.155, origin_y_m=-5.95)
-    text = _label_cells('start moved to free cell (444, 205); no path from cell (row 1, col 2)',
-                        grid)
-    assert 'cell (row 444, col 205) at (x 3.21, y -1.50) m' in text
-    assert 'cell (row 1, col 2) at (x 1.18, y -5.9' in text  # -5.935: rounding either way
-
-
 def test_the_node_prepares_its_map_with_the_shared_planning_grid(monkeypatch):
     # Issue 10: the node and aaco_plan prepare a map with one core function, so they
-    # cannot drift.  _build_map_state uses nothing of the node, so no node is started.
+    # cannot drift (issue 24: core.request.prepare_map, which calls it).  _build_map_state
+    # uses nothing of the node, so no node is started.
+    from aaco_planner.core import request
     from aaco_planner.core.inflation import planning_grid
     from aaco_planner.ros import planner_node
     from aaco_planner.ros.parameters import settings_from_values
@@ -370,7 +361,7 @@ def test_the_node_prepares_its_map_with_the_shared_planning_grid(monkeypatch):
         calls.append(args)
         return planning_grid(*args)
 
-    monkeypatch.setattr(planner_node, 'planning_grid', spy)
+    monkeypatch.setattr(request, 'planning_grid', spy)
     settings = settings_from_values({'robot_radius': RADIUS, 'inflation_radius': 0.5,
                                      'cost_scaling_factor': 2.0, 'cost_weight': 3.0})
     state = planner_node.AacoPlannerNode._build_map_state(None, _map(), settings)
@@ -379,4 +370,5 @@ def test_the_node_prepares_its_map_with_the_shared_planning_grid(monkeypatch):
     np.testing.assert_array_equal(state.inflated.blocked, expected.blocked)
     np.testing.assert_array_equal(state.inflated.cost, expected.cost)
     assert state.inflated.cost.max() > 0.0 and state.original.cost is None
-    assert state.planner.raw_grid is state.original
+    assert state.prepared.planner.raw_grid is state.original
+    assert state.prepared.planner.grid is state.inflated

@@ -88,7 +88,6 @@ from dataclasses import dataclass
 from dataclasses import field
 import math
 import os
-import re
 import signal
 import sys
 import threading
@@ -104,7 +103,6 @@ from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
-import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -123,18 +121,19 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from aaco_planner.core.budget import estimate_plan_memory_mb
-from aaco_planner.core.endpoints import path_with_exact_ends
 from aaco_planner.core import jit
-from aaco_planner.core.errors import GoalOutsideMapError
 from aaco_planner.core.errors import InvalidConfigError
 from aaco_planner.core.errors import InvalidMapError
+from aaco_planner.core.errors import InvalidRequestError
+from aaco_planner.core.errors import MemoryBudgetError
+from aaco_planner.core.errors import PathTooLongError
 from aaco_planner.core.errors import PlanningCancelledError
 from aaco_planner.core.errors import PlanningError
-from aaco_planner.core.errors import StartOutsideMapError
+from aaco_planner.core.errors import StartEqualsGoalError
 from aaco_planner.core.grid import GridMap
-from aaco_planner.core.inflation import planning_grid
-from aaco_planner.core.planner import Planner
+from aaco_planner.core.request import plan_request
+from aaco_planner.core.request import prepare_map
+from aaco_planner.core.request import PreparedMap
 from aaco_planner.core.result import objective_values
 from aaco_planner.core.result import PlanResult
 from aaco_planner.core.result import STATUS_TIMEOUT
@@ -155,9 +154,12 @@ from aaco_planner.ros.parameters import validation_problems
 from aaco_planner.ros.parameters import validation_problems_for_set
 from aaco_planner.ros.parameters import value_problem
 
+# InvalidRequestError, MemoryBudgetError, PathTooLongError and StartEqualsGoalError are
+# the core's (aaco_planner.core.errors), re-exported here for the node's earlier users.
 __all__ = ['AacoPlannerNode', 'ParameterError', 'NoMapError', 'NoStartError', 'WrongFrameError',
-           'InvalidRequestError', 'MemoryBudgetError', 'PathTooLongError', 'PlanOutcome',
-           'DIAGNOSTIC_NAME', 'STATUS_DIAGNOSTIC_NAME', 'CODES', 'main']
+           'InvalidRequestError', 'MemoryBudgetError', 'PathTooLongError',
+           'StartEqualsGoalError', 'PlanOutcome', 'DIAGNOSTIC_NAME', 'STATUS_DIAGNOSTIC_NAME',
+           'CODES', 'main']
 
 #: ``DiagnosticStatus.name`` of the per-plan diagnostics.
 DIAGNOSTIC_NAME = 'aaco_planner: plan'
@@ -205,9 +207,6 @@ CODES = {
     'internal_error': 'a bug: logged with its traceback (diagnostics level ERROR)',
 }
 
-# Start and goal closer than this are the same point [m].
-_SAME_POINT_M = 1e-6
-
 
 class ParameterError(ValueError):
     """The start-up parameters break a rule (the node refuses to start)."""
@@ -229,30 +228,6 @@ class WrongFrameError(PlanningError):
     """A pose is not in the map's frame (there is no TF lookup)."""
 
     code = 'wrong_frame'
-
-
-class StartEqualsGoalError(PlanningError):
-    """Start and goal are the same point: there is nothing to plan."""
-
-    code = 'start_equals_goal'
-
-
-class InvalidRequestError(PlanningError):
-    """A pose is not finite or the tolerance is negative."""
-
-    code = 'invalid_request'
-
-
-class MemoryBudgetError(PlanningError):
-    """A map or request needs more planning memory than ``max_planning_memory_mb``."""
-
-    code = 'memory_budget'
-
-
-class PathTooLongError(PlanningError):
-    """The path has more waypoints than ``max_path_poses``."""
-
-    code = 'path_too_long'
 
 
 class PlanOutcome(NamedTuple):
@@ -277,14 +252,21 @@ class _MapState:
 
     msg: OccupancyGrid
     frame_id: str
-    original: GridMap
-    inflated: GridMap
-    key: tuple[float, int, bool]
-    free_cells: int
-    #: Plans on ``inflated``; keeps the per-goal replan cache of this map.
-    planner: Planner
+    #: The core's prepared map: raw grid, planning grid, planner with its replan cache.
+    prepared: PreparedMap
+    key: tuple
     #: ``inflated`` as a message, converted once; each publication sets its stamp.
     inflated_msg: OccupancyGrid
+
+    @property
+    def original(self) -> GridMap:
+        """Return the converted map before inflation."""
+        return self.prepared.raw
+
+    @property
+    def inflated(self) -> GridMap:
+        """Return the planning grid (inflated, with its cost layer)."""
+        return self.prepared.grid
 
 
 @dataclass(eq=False)
@@ -553,23 +535,17 @@ class AacoPlannerNode(Node):
         original = grid_from_occupancy_grid(
             msg, occupied_threshold=settings.occupied_threshold,
             allow_unknown=settings.allow_unknown, max_cells=settings.max_map_cells)
-        # Inflation only blocks cells: the free cells before it bound the estimate.
-        estimate = estimate_plan_memory_mb(original.height, original.width,
-                                           _free_cells(original), settings.config)
-        if estimate > settings.max_planning_memory_mb:
-            raise MemoryBudgetError(
-                f'planning on this {original.width} x {original.height} map needs an estimated '
-                f'{estimate:.0f} MiB per plan, over max_planning_memory_mb = '
-                f'{settings.max_planning_memory_mb:g} MiB')
-        # The cost layer and the inflation, as aaco_plan prepares its maps.
-        inflated = planning_grid(original, settings.robot_radius_m, settings.inflation_radius_m,
-                                 settings.cost_scaling_factor)
-        return _MapState(msg=msg, frame_id=msg.header.frame_id, original=original,
-                         inflated=inflated, key=settings.map_key(),
-                         inflated_msg=occupancy_grid_from_grid(inflated, msg.header.frame_id),
-                         free_cells=_free_cells(inflated),
-                         planner=Planner(inflated, settings.replan_cache_mb,
-                                         raw_grid=original))
+        # The memory estimate, the cost layer and the inflation, as aaco_plan prepares maps.
+        prepared = prepare_map(original, robot_radius_m=settings.robot_radius_m,
+                               inflation_radius_m=settings.inflation_radius_m,
+                               cost_scaling_factor=settings.cost_scaling_factor,
+                               replan_cache_mb=settings.replan_cache_mb,
+                               max_planning_memory_mb=settings.max_planning_memory_mb,
+                               config=settings.config)
+        return _MapState(msg=msg, frame_id=msg.header.frame_id, prepared=prepared,
+                         key=settings.map_key(),
+                         inflated_msg=occupancy_grid_from_grid(prepared.grid,
+                                                               msg.header.frame_id))
 
     def _publish_inflated(self, state: _MapState, elapsed_s: float, what: str) -> None:
         grid = state.inflated
@@ -869,7 +845,7 @@ class AacoPlannerNode(Node):
             outcome = self._failure(state, code, reason, started)
         except (PlanningError, ValueError) as exc:
             code = getattr(exc, 'code', 'invalid_request')
-            reason = str(exc) if state is None else _label_cells(str(exc), state.inflated)
+            reason = str(exc)
             outcome = self._failure(state, code, reason, started)
         except MemoryError:
             outcome = self._failure(state, 'memory_budget', 'the plan ran out of memory '
@@ -918,64 +894,33 @@ class AacoPlannerNode(Node):
         config = settings.config
         if tolerance_m > 0.0:
             config = config.replace(goal_tolerance_m=tolerance_m)
-        grid = state.inflated
-        start_cell = grid.world_to_cell(*start_xy)
-        goal_cell = grid.world_to_cell(*goal_xy)
-        x_max = grid.origin_x_m + grid.width * grid.resolution_m
-        y_max = grid.origin_y_m + grid.height * grid.resolution_m
-        bounds = (f'x {grid.origin_x_m:.3f}..{x_max:.3f} m, '
-                  f'y {grid.origin_y_m:.3f}..{y_max:.3f} m')
-        if not grid.contains(*start_cell):
-            raise StartOutsideMapError(
-                f'start ({start_xy[0]:.3f}, {start_xy[1]:.3f}) m is outside the map ({bounds})')
-        if not grid.contains(*goal_cell):
-            raise GoalOutsideMapError(
-                f'goal ({goal_xy[0]:.3f}, {goal_xy[1]:.3f}) m is outside the map ({bounds})')
-        result = None
-        if math.dist(start_xy, goal_xy) <= _SAME_POINT_M:
-            raise StartEqualsGoalError(
-                f'start and goal are the same point ({goal_xy[0]:.3f}, {goal_xy[1]:.3f}) m: '
-                f'nothing to plan')
-        notes = []
-        if start_cell == goal_cell and grid.is_free(*start_cell):
-            points = np.array([start_xy, goal_xy])
-            code, reason = 'success', 'start and goal lie in the same free cell'
-        else:
-            estimate = estimate_plan_memory_mb(grid.height, grid.width, state.free_cells, config)
-            if estimate > settings.max_planning_memory_mb:
-                raise MemoryBudgetError(
-                    f'this plan needs an estimated {estimate:.0f} MiB on the '
-                    f'{grid.width} x {grid.height} map, over max_planning_memory_mb = '
-                    f'{settings.max_planning_memory_mb:g} MiB (downsample_factor lowers it)')
-            result = state.planner.plan(start_cell, goal_cell, config,
-                                        should_stop=should_stop,
-                                        budget_s=self._current_budget_s,
-                                        pheromone=settings.publish_pheromone)
-            # The exact start and goal replace the end cell centres where the segment
-            # stays clear: no sub-cell hooks, the same polyline as aaco_plan's.
-            points = path_with_exact_ends(grid, result.waypoints_world, start_xy, goal_xy)
-            code, reason = result.status, _label_cells(result.reason, grid)
-        resolution = settings.path_resolution_m or grid.resolution_m
+        # The request path of the core: bounds, start = goal, the same-cell answer, the memory
+        # estimate, the plan and its exact ends (aaco_plan answers through it too).
+        answer = plan_request(state.prepared, start_xy, goal_xy, config,
+                              max_planning_memory_mb=settings.max_planning_memory_mb,
+                              should_stop=should_stop, budget_s=self._current_budget_s,
+                              pheromone=settings.publish_pheromone)
+        points, reason, result = answer.points_xy, answer.reason, answer.result
+        resolution = settings.path_resolution_m or state.inflated.resolution_m
         spacing = spacing_for_pose_cap(points, resolution, settings.max_path_poses)
         if spacing is None:
             raise PathTooLongError(f'the path has {len(points)} waypoints, more than '
-                                   f'max_path_poses = {settings.max_path_poses}')
+                                   f'max_path_poses = {settings.max_path_poses}',
+                                   waypoints=len(points), max_poses=settings.max_path_poses)
         if spacing != resolution:
-            notes.append(f'poses every {spacing:.4g} m instead of {resolution:.4g} m to stay '
-                         f'within max_path_poses = {settings.max_path_poses}')
-        if notes:
-            reason = f'{reason} ({"; ".join(notes)})'
+            reason = (f'{reason} (poses every {spacing:.4g} m instead of {resolution:.4g} m to '
+                      f'stay within max_path_poses = {settings.max_path_poses})')
         path = path_from_waypoints(points, frame, self.get_clock().now().to_msg(),
                                    resolution_m=spacing, goal_orientation=goal_orientation)
-        length = float(np.hypot(*np.diff(points, axis=0).T).sum()) if len(points) > 1 else 0.0
         if result is not None and settings.publish_pheromone and result.pheromone is not None \
                 and not self._quiet.is_set():
             try:
-                self._pheromone_pub.publish(pheromone_grid(result.pheromone, grid, frame,
-                                                           path.header.stamp))
+                self._pheromone_pub.publish(pheromone_grid(result.pheromone, state.inflated,
+                                                           frame, path.header.stamp))
             except ValueError as exc:
                 self.get_logger().warning(f'cannot publish the pheromone: {exc}')
-        return PlanOutcome(path, code, reason, result, time.perf_counter() - started, length)
+        return PlanOutcome(path, answer.code, reason, result, time.perf_counter() - started,
+                           answer.length_m)
 
     def _current_budget_s(self) -> float:
         # Read on every look: a max_planning_time set while a plan runs applies to it.
@@ -1073,23 +1018,6 @@ def _load_libc():
 
 
 _LIBC = _load_libc()
-
-
-def _free_cells(grid: GridMap) -> int:
-    return int(grid.blocked.size - np.count_nonzero(grid.blocked))
-
-
-_CELL = re.compile(r'cell \((?:row )?(\d+), (?:col )?(\d+)\)')
-
-
-def _label_cells(text: str, grid: GridMap) -> str:
-    """Write every ``cell (r, c)`` of a core message as row, col and its centre in metres."""
-    def label(match: re.Match) -> str:
-        row, col = int(match.group(1)), int(match.group(2))
-        x = grid.origin_x_m + (col + 0.5) * grid.resolution_m
-        y = grid.origin_y_m + (row + 0.5) * grid.resolution_m
-        return f'cell (row {row}, col {col}) at (x {x:.2f}, y {y:.2f}) m'
-    return _CELL.sub(label, text)
 
 
 def _check_orientation(pose: PoseStamped, what: str) -> bool:
