@@ -269,3 +269,52 @@ def test_errors_take_only_their_own_fields():
         NoPathError('x', cell=(1, 2))
     with pytest.raises(TypeError, match='no field'):
         PlanningError('x', code='other')
+
+
+# ---------------------------------------------------------------------------
+# aaco_plan answers through the request path
+
+
+def _small_map_file(folder) -> str:
+    """Write an 8 x 10 map_server map at 0.5 m/cell, origin (-1, -2), free but one block."""
+    pixels = np.full((8, 10), 254, dtype=np.uint8)
+    pixels[0:3, 7:10] = 0
+    (folder / 'small.pgm').write_bytes(b'P5\n10 8\n255\n' + pixels.tobytes())
+    path = folder / 'small.yaml'
+    path.write_text('image: small.pgm\nresolution: 0.5\norigin: [-1.0, -2.0, 0.0]\n'
+                    'negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n')
+    return str(path)
+
+
+def _aaco_plan(capsys, *argv) -> tuple[int, dict]:
+    import json
+
+    from aaco_planner import cli
+
+    code = cli.main([str(a) for a in argv] + ['--json'])
+    return code, json.loads(capsys.readouterr().out)
+
+
+def test_aaco_plan_gives_the_same_cell_answer_with_every_key_of_a_plan(tmp_path, capsys):
+    map_file = _small_map_file(tmp_path)
+    code, planned = _aaco_plan(capsys, map_file, '--world', '--start', 0.1, 0.1, '--goal',
+                               3.3, 0.2, '--seed', 1)
+    assert code == 0 and planned['source'] in ('astar', 'colony')
+    code, same = _aaco_plan(capsys, map_file, '--world', '--start', 0.1, 0.1, '--goal', 0.3,
+                            0.2)
+    assert code == 0
+    assert same.keys() == planned.keys()
+    assert (same['status'], same['reason'], same['source']) == ('success', SAME_CELL_REASON, '')
+    assert same['path_world'] == [[0.1, 0.1], [0.3, 0.2]]
+    assert same['length_m'] == math.dist((0.1, 0.1), (0.3, 0.2))
+    assert same['waypoints_cells'] == [[2, 4]] and same['iterations'] == 0
+
+
+@pytest.mark.parametrize('ends, error_code', [
+    (['--start', 1, 1, '--goal', 1, 1], 'start_equals_goal'),
+    (['--world', '--start', 'nan', 0.1, '--goal', 3.3, 0.2], 'invalid_request'),
+    (['--world', '--start', 0.1, 0.1, '--goal', 4.0, 0.2], 'goal_outside_map'),
+])
+def test_aaco_plan_refuses_with_the_request_paths_codes(tmp_path, capsys, ends, error_code):
+    code, answer = _aaco_plan(capsys, _small_map_file(tmp_path), *ends)
+    assert code == 2 and answer['status'] == 'error' and answer['code'] == error_code
