@@ -248,8 +248,9 @@ def plan_request(prepared: PreparedMap, start_xy: Sequence[float], goal_xy: Sequ
         Start and goal are closer than :data:`SAME_POINT_M`.
     MemoryBudgetError
         The plan's estimate exceeds ``max_planning_memory_mb``.
-    StartOccupiedError, GoalOccupiedError, NoPathError, PlanningTimeoutError, PlanningCancelledError
-        From the plan (see :func:`.planner.plan`).
+    StartOccupiedError, GoalOccupiedError, NoPathError
+        From the plan (see :func:`.planner.plan`), as are PlanningTimeoutError
+        and PlanningCancelledError.
 
     """
     start = _point(start_xy, 'start')
