@@ -44,8 +44,8 @@ from .astar import astar, path_length
 from .colony import (ColonyOutcome, make_region, make_region_from_field, padded_free,
                      run_colony)
 from .config import PlannerConfig, PRESETS
-from .errors import (GoalOccupiedError, GoalOutsideMapError, InvalidMapError, NoPathError,
-                     PlanningError,                      StartOccupiedError, StartOutsideMapError)
+from .errors import (cell_text, GoalOccupiedError, GoalOutsideMapError, InvalidMapError,
+                     NoPathError, PlanningError, StartOccupiedError, StartOutsideMapError)
 from .field import cost_to_go, descend
 from .grid import GridMap
 from .heuristics import HEURISTIC_REGISTRY
@@ -57,7 +57,7 @@ from .scratch import ScratchPool
 from .smoothing import OptimalProgramme, path_is_clear, smooth_path, smooth_paths
 from .stop import StopSignal
 
-__all__ = ['Planner', 'ReplanCache', 'plan', 'plan_world', 'nearest_free_cell',
+__all__ = ['Planner', 'ReplanCache', 'plan', 'nearest_free_cell',
            'effective_config', 'coarsen', 'coarsen_cost']
 
 # What algorithm='aco' forces off (the paper's baseline); its colony parameters stay.
@@ -172,7 +172,7 @@ def _check_cell(grid: GridMap, cell: Sequence[int], which: str) -> tuple[int, in
     row, col = int(row), int(col)
     if not grid.contains(row, col):
         raise error(f'{which} cell (row {row}, col {col}) is outside the {grid.height} x '
-                    f'{grid.width} (rows x cols) map')
+                    f'{grid.width} (rows x cols) map', cell=(row, col))
     return row, col
 
 
@@ -484,8 +484,9 @@ class Planner:
                 return replace(result, reason=f'{result.reason} (the coarse grid closed the '
                                               f'way; planned at full resolution)')
             raise NoPathError(
-                f'no path from cell {_cell_text(ends.start)} to cell {_cell_text(ends.goal)}: '
-                f'they are not connected on the inflated map') from None
+                f'no path from cell {cell_text(ends.start, self.grid)} to cell '
+                f'{cell_text(ends.goal, self.grid)}: they are not connected on the inflated map',
+                start_cell=ends.start, goal_cell=ends.goal) from None
         outcome = self._colony(pgrid, guide, config, stop, times, pheromone)
         return self._select(ends, pgrid, guide, outcome, config, notes, times, t_begin,
                             should_stop, budget_s, pheromone)
@@ -501,17 +502,19 @@ class Planner:
         start = nearest_free_cell(grid.blocked, requested_start, config.start_escape_m / res)
         if start is None:
             raise StartOccupiedError(
-                f'start cell {_cell_text(requested_start)} is blocked and no free cell lies '
-                f'within start_escape_m = {config.start_escape_m} m')
+                f'start cell {cell_text(requested_start, grid)} is blocked and no free cell '
+                f'lies within start_escape_m = {config.start_escape_m} m',
+                cell=requested_start, radius_m=config.start_escape_m)
         goal = nearest_free_cell(grid.blocked, requested_goal, config.goal_tolerance_m / res)
         if goal is None:
             raise GoalOccupiedError(
-                f'goal cell {_cell_text(requested_goal)} is blocked and no free cell lies '
-                f'within goal_tolerance_m = {config.goal_tolerance_m} m')
+                f'goal cell {cell_text(requested_goal, grid)} is blocked and no free cell '
+                f'lies within goal_tolerance_m = {config.goal_tolerance_m} m',
+                cell=requested_goal, radius_m=config.goal_tolerance_m)
         if start != requested_start:
-            notes.append(f'start moved to free cell {_cell_text(start)}')
+            notes.append(f'start moved to free cell {cell_text(start, grid)}')
         if goal != requested_goal:
-            notes.append(f'goal moved to free cell {_cell_text(goal)}')
+            notes.append(f'goal moved to free cell {cell_text(goal, grid)}')
         return _Endpoints(start, goal, requested_start, requested_goal)
 
     def _planning_grid(self, ends: _Endpoints, config: PlannerConfig,
@@ -1054,34 +1057,3 @@ def _is_move(blocked: NDArray[np.bool_], a: tuple[int, int], b: tuple[int, int])
 
 def _cell_text(cell: tuple[int, int]) -> str:
     return f'(row {cell[0]}, col {cell[1]})'
-
-
-def plan_world(grid: GridMap, start_xy_m: Sequence[float], goal_xy_m: Sequence[float],
-               config: PlannerConfig | None = None, **kwargs) -> PlanResult:
-    """
-    Plan between world points [m]; see :func:`plan` (``kwargs`` go to it).
-
-    Raises
-    ------
-    StartOutsideMapError, GoalOutsideMapError
-        A point is not finite or lies outside the map.
-
-    """
-    cells = []
-    for which, point, error in (('start', start_xy_m, StartOutsideMapError),
-                                ('goal', goal_xy_m, GoalOutsideMapError)):
-        try:
-            x, y = (float(v) for v in point)
-        except (TypeError, ValueError):
-            raise error(f'{which} must be an (x, y) pair in metres, got {point!r}') from None
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise error(f'{which} ({x}, {y}) m is not finite')
-        row, col = grid.world_to_cell(x, y)
-        if not grid.contains(row, col):
-            raise error(f'{which} ({x:.3f}, {y:.3f}) m is outside the map '
-                        f'(x {grid.origin_x_m:.3f}..'
-                        f'{grid.origin_x_m + grid.width * grid.resolution_m:.3f} m, '
-                        f'y {grid.origin_y_m:.3f}..'
-                        f'{grid.origin_y_m + grid.height * grid.resolution_m:.3f} m)')
-        cells.append((row, col))
-    return plan(grid, cells[0], cells[1], config, **kwargs)
