@@ -348,7 +348,7 @@ def test_publish_pheromone_sends_the_last_plans_pheromone(session, params):
 
 def test_core_cells_are_labelled_with_row_col_and_metres():
     from aaco_planner.core.grid import GridMap
-    from aaco_planner.ros.planner_node import _label_cells
+    from aaco_planner.ros.requests import _label_cells
 
     grid = GridMap(np.zeros((500, 300), dtype=bool), 0.01, origin_x_m=1.155, origin_y_m=-5.95)
     text = _label_cells('start moved to free cell (444, 205); no path from cell (row 1, col 2)',
@@ -362,6 +362,7 @@ def test_the_node_prepares_its_map_with_the_shared_planning_grid(monkeypatch):
     # cannot drift.  _build_map_state uses nothing of the node, so no node is started.
     from aaco_planner.core.inflation import planning_grid
     from aaco_planner.ros import planner_node
+    from aaco_planner.ros import requests
     from aaco_planner.ros.parameters import settings_from_values
 
     calls = []
@@ -370,7 +371,7 @@ def test_the_node_prepares_its_map_with_the_shared_planning_grid(monkeypatch):
         calls.append(args)
         return planning_grid(*args)
 
-    monkeypatch.setattr(planner_node, 'planning_grid', spy)
+    monkeypatch.setattr(requests, 'planning_grid', spy)
     settings = settings_from_values({'robot_radius': RADIUS, 'inflation_radius': 0.5,
                                      'cost_scaling_factor': 2.0, 'cost_weight': 3.0})
     state = planner_node.AacoPlannerNode._build_map_state(None, _map(), settings)

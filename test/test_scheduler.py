@@ -214,8 +214,8 @@ def test_cancel_all_answers_queued_and_running_and_refuses_new_requests(harness)
     assert h.outcome(running).code == 'cancelled'  # it stopped when asked
     late = h.request(GOAL_POSE, 'late')
     h.scheduler.submit(late)
-    assert late.done.is_set() and h.outcome(late) == ('cancelled', 'the node is shutting down',
-                                                        late.received)
+    assert late.done.is_set()
+    assert h.outcome(late) == ('cancelled', 'the node is shutting down', late.received)
     assert h.scheduler.join(WAIT_S)
     state = h.scheduler.state()
     assert (state.served, state.refused) == (0, 3)

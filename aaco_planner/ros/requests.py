@@ -1,0 +1,308 @@
+"""
+The node's planning part: a received map made ready, one request checked and planned.
+
+:class:`PlanningPart` is a base of :class:`~aaco_planner.ros.planner_node.AacoPlannerNode`
+(it uses the node's map subscription, start pose, publishers, clock and
+logger); it holds the two steps the core's request path replaces: preparing a
+map (:meth:`PlanningPart._build_map_state`) and planning one request on it
+(:meth:`PlanningPart._plan_or_raise`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import re
+import time
+import traceback
+from typing import NamedTuple
+
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid
+from nav_msgs.msg import Path
+import numpy as np
+
+from aaco_planner.core.budget import estimate_plan_memory_mb
+from aaco_planner.core.endpoints import path_with_exact_ends
+from aaco_planner.core.errors import GoalOutsideMapError
+from aaco_planner.core.errors import InvalidMapError
+from aaco_planner.core.errors import PlanningCancelledError
+from aaco_planner.core.errors import PlanningError
+from aaco_planner.core.errors import StartOutsideMapError
+from aaco_planner.core.grid import GridMap
+from aaco_planner.core.inflation import planning_grid
+from aaco_planner.core.planner import Planner
+from aaco_planner.core.result import PlanResult
+from aaco_planner.ros.conversions import grid_from_occupancy_grid
+from aaco_planner.ros.conversions import occupancy_grid_from_grid
+from aaco_planner.ros.conversions import path_from_waypoints
+from aaco_planner.ros.conversions import pheromone_grid
+from aaco_planner.ros.conversions import pose_xy
+from aaco_planner.ros.conversions import spacing_for_pose_cap
+from aaco_planner.ros.conversions import yaw_from_quaternion
+from aaco_planner.ros.interface import InvalidRequestError
+from aaco_planner.ros.interface import MemoryBudgetError
+from aaco_planner.ros.interface import NoMapError
+from aaco_planner.ros.interface import NoStartError
+from aaco_planner.ros.interface import PathTooLongError
+from aaco_planner.ros.interface import StartEqualsGoalError
+from aaco_planner.ros.interface import WrongFrameError
+from aaco_planner.ros.parameters import PARAMETER_BY_NAME
+from aaco_planner.ros.parameters import PlannerSettings
+from aaco_planner.server.scheduler import Request
+
+__all__ = ['PlanOutcome', 'PlanRequest', 'PlanningPart', 'MapState']
+
+# Start and goal closer than this are the same point [m].
+_SAME_POINT_M = 1e-6
+
+
+class PlanOutcome(NamedTuple):
+    """What one planning request produced."""
+
+    path: Path
+    code: str
+    reason: str
+    result: PlanResult | None
+    time_s: float
+    length_m: float
+
+    @property
+    def ok(self) -> bool:
+        """Tell whether a path was produced (``success`` or ``timeout``)."""
+        return len(self.path.poses) > 0
+
+
+@dataclass(frozen=True, eq=False)
+class MapState:
+    """A received map, converted and inflated for one set of map settings."""
+
+    msg: OccupancyGrid
+    frame_id: str
+    original: GridMap
+    inflated: GridMap
+    key: tuple[float, int, bool]
+    free_cells: int
+    #: Plans on ``inflated``; keeps the per-goal replan cache of this map.
+    planner: Planner
+    #: ``inflated`` as a message, converted once; each publication sets its stamp.
+    inflated_msg: OccupancyGrid
+
+
+@dataclass(eq=False)
+class PlanRequest(Request):
+    """A goal_pose or make_plan request: its poses and tolerance, on its way through the queue."""
+
+    goal: PoseStamped | None = None
+    start: PoseStamped | None = None
+    tolerance_m: float = 0.0
+
+
+class PlanningPart:
+    """
+    The map preparation and the request planning of the node (a base of the node class).
+
+    It reads the node's ``_settings``, ``_map_state``, ``_map_for``,
+    ``_map_sub``, ``_pose_subs``, ``_pose_lock``, ``_start_pose``, ``_quiet``
+    and ``_pheromone_pub``.
+    """
+
+    def _build_map_state(self, msg: OccupancyGrid, settings: PlannerSettings) -> MapState:
+        if not msg.header.frame_id:
+            raise InvalidMapError('header.frame_id is empty: publish the map in a named frame '
+                                  "(e.g. 'map'); requests are checked against it")
+        original = grid_from_occupancy_grid(
+            msg, occupied_threshold=settings.occupied_threshold,
+            allow_unknown=settings.allow_unknown, max_cells=settings.max_map_cells)
+        # Inflation only blocks cells: the free cells before it bound the estimate.
+        estimate = estimate_plan_memory_mb(original.height, original.width,
+                                           _free_cells(original), settings.config)
+        if estimate > settings.max_planning_memory_mb:
+            raise MemoryBudgetError(
+                f'planning on this {original.width} x {original.height} map needs an estimated '
+                f'{estimate:.0f} MiB per plan, over max_planning_memory_mb = '
+                f'{settings.max_planning_memory_mb:g} MiB')
+        # The cost layer and the inflation, as aaco_plan prepares its maps.
+        inflated = planning_grid(original, settings.robot_radius_m, settings.inflation_radius_m,
+                                 settings.cost_scaling_factor)
+        return MapState(msg=msg, frame_id=msg.header.frame_id, original=original,
+                        inflated=inflated, key=settings.map_key(),
+                        inflated_msg=occupancy_grid_from_grid(inflated, msg.header.frame_id),
+                        free_cells=_free_cells(inflated),
+                        planner=Planner(inflated, settings.replan_cache_mb,
+                                        raw_grid=original))
+
+    def _plan(self, request: PlanRequest, should_stop) -> PlanOutcome:
+        """Plan ``request`` on the map and parameters current now; map every failure to a code."""
+        # planning_time_s counts from the start (the budget does too); the wait is apart.
+        started = request.started
+        # The snapshot this plan runs with: parameters and map as they are now.
+        settings = request.snapshot = self._settings
+        state = None
+        try:
+            state = self._map_for(settings)
+            outcome = self._plan_or_raise(state, settings, request, should_stop)
+        except PlanningCancelledError as exc:
+            code = request.cancel_code or 'cancelled'
+            reason = {'superseded': 'superseded by a newer goal_pose',
+                      'timeout': f'{exc}: max_planning_time ran out'}.get(
+                          code, f'{exc} (the node is shutting down)')
+            outcome = self._failure(state, code, reason, started)
+        except (PlanningError, ValueError) as exc:
+            code = getattr(exc, 'code', 'invalid_request')
+            reason = str(exc) if state is None else _label_cells(str(exc), state.inflated)
+            outcome = self._failure(state, code, reason, started)
+        except MemoryError:
+            outcome = self._failure(state, 'memory_budget', 'the plan ran out of memory '
+                                    '(the estimate was too low; lower max_planning_memory_mb)',
+                                    started)
+        except Exception as exc:  # noqa: B902 - last resort: log it, answer, keep running
+            if not self._quiet.is_set():
+                self.get_logger().error(f'internal error while planning: {exc!r}\n'
+                                        f'{traceback.format_exc()}')
+            outcome = self._failure(state, 'internal_error', repr(exc), started)
+        return outcome
+
+    def _failure(self, state: MapState | None, code: str, reason: str,
+                 started: float) -> PlanOutcome:
+        """Return the empty-plan outcome of a refusal, in the map's frame if there is a map."""
+        path = Path()
+        path.header.stamp = self.get_clock().now().to_msg()
+        state = state if state is not None else self._map_state
+        if state is not None:
+            path.header.frame_id = state.frame_id
+        return PlanOutcome(path, code, reason, None, time.perf_counter() - started, 0.0)
+
+    def _current_budget_s(self) -> float:
+        # Read on every look: a max_planning_time set while a plan runs applies to it.
+        return self._settings.config.max_planning_time_s
+
+    def _pose_in_frame(self, pose: PoseStamped, frame_id: str, what: str) -> tuple[float, float]:
+        frame = pose.header.frame_id
+        if frame and frame != frame_id:
+            raise WrongFrameError(f'{what} is in frame {frame!r}, the map is in {frame_id!r} '
+                                  '(no TF transform is done)')
+        try:
+            return pose_xy(pose.pose, what=what)
+        except ValueError as exc:
+            raise InvalidRequestError(str(exc)) from None
+
+    def _plan_or_raise(self, state: MapState | None, settings: PlannerSettings,
+                       request: PlanRequest, should_stop) -> PlanOutcome:
+        started = request.started
+        goal, start, tolerance_m = request.goal, request.start, request.tolerance_m
+        if state is None:
+            raise NoMapError(f'no map received yet on {self._map_sub.topic_name}')
+        frame = state.frame_id
+        goal_xy = self._pose_in_frame(goal, frame, 'goal')
+        if start is None or not start.header.frame_id:
+            with self._pose_lock:
+                start = self._start_pose
+            if start is None:
+                topics = ', '.join(s.topic_name for s in self._pose_subs)
+                raise NoStartError(f'no start pose: none given and none received on {topics}')
+        start_xy = self._pose_in_frame(start, frame, 'start')
+        if not math.isfinite(tolerance_m) or tolerance_m < 0.0:
+            raise InvalidRequestError(f'request field tolerance must be finite and >= 0, got '
+                                      f'{tolerance_m}')
+        tolerance_max = PARAMETER_BY_NAME['goal_tolerance'].max
+        if tolerance_m > tolerance_max:
+            raise InvalidRequestError(f'request field tolerance = {tolerance_m:g} m must be <= '
+                                      f'{tolerance_max:g} m (the range of goal_tolerance)')
+        _check_orientation(start, 'start')
+        goal_orientation = goal.pose.orientation if _check_orientation(goal, 'goal') else None
+        config = settings.config
+        if tolerance_m > 0.0:
+            config = config.replace(goal_tolerance_m=tolerance_m)
+        grid = state.inflated
+        start_cell = grid.world_to_cell(*start_xy)
+        goal_cell = grid.world_to_cell(*goal_xy)
+        x_max = grid.origin_x_m + grid.width * grid.resolution_m
+        y_max = grid.origin_y_m + grid.height * grid.resolution_m
+        bounds = (f'x {grid.origin_x_m:.3f}..{x_max:.3f} m, '
+                  f'y {grid.origin_y_m:.3f}..{y_max:.3f} m')
+        if not grid.contains(*start_cell):
+            raise StartOutsideMapError(
+                f'start ({start_xy[0]:.3f}, {start_xy[1]:.3f}) m is outside the map ({bounds})')
+        if not grid.contains(*goal_cell):
+            raise GoalOutsideMapError(
+                f'goal ({goal_xy[0]:.3f}, {goal_xy[1]:.3f}) m is outside the map ({bounds})')
+        result = None
+        if math.dist(start_xy, goal_xy) <= _SAME_POINT_M:
+            raise StartEqualsGoalError(
+                f'start and goal are the same point ({goal_xy[0]:.3f}, {goal_xy[1]:.3f}) m: '
+                f'nothing to plan')
+        notes = []
+        if start_cell == goal_cell and grid.is_free(*start_cell):
+            points = np.array([start_xy, goal_xy])
+            code, reason = 'success', 'start and goal lie in the same free cell'
+        else:
+            estimate = estimate_plan_memory_mb(grid.height, grid.width, state.free_cells, config)
+            if estimate > settings.max_planning_memory_mb:
+                raise MemoryBudgetError(
+                    f'this plan needs an estimated {estimate:.0f} MiB on the '
+                    f'{grid.width} x {grid.height} map, over max_planning_memory_mb = '
+                    f'{settings.max_planning_memory_mb:g} MiB (downsample_factor lowers it)')
+            result = state.planner.plan(start_cell, goal_cell, config,
+                                        should_stop=should_stop,
+                                        budget_s=self._current_budget_s,
+                                        pheromone=settings.publish_pheromone)
+            # The exact start and goal replace the end cell centres where the segment
+            # stays clear: no sub-cell hooks, the same polyline as aaco_plan's.
+            points = path_with_exact_ends(grid, result.waypoints_world, start_xy, goal_xy)
+            code, reason = result.status, _label_cells(result.reason, grid)
+        resolution = settings.path_resolution_m or grid.resolution_m
+        spacing = spacing_for_pose_cap(points, resolution, settings.max_path_poses)
+        if spacing is None:
+            raise PathTooLongError(f'the path has {len(points)} waypoints, more than '
+                                   f'max_path_poses = {settings.max_path_poses}')
+        if spacing != resolution:
+            notes.append(f'poses every {spacing:.4g} m instead of {resolution:.4g} m to stay '
+                         f'within max_path_poses = {settings.max_path_poses}')
+        if notes:
+            reason = f'{reason} ({"; ".join(notes)})'
+        path = path_from_waypoints(points, frame, self.get_clock().now().to_msg(),
+                                   resolution_m=spacing, goal_orientation=goal_orientation)
+        length = float(np.hypot(*np.diff(points, axis=0).T).sum()) if len(points) > 1 else 0.0
+        if result is not None and settings.publish_pheromone and result.pheromone is not None \
+                and not self._quiet.is_set():
+            try:
+                self._pheromone_pub.publish(pheromone_grid(result.pheromone, grid, frame,
+                                                           path.header.stamp))
+            except ValueError as exc:
+                self.get_logger().warning(f'cannot publish the pheromone: {exc}')
+        return PlanOutcome(path, code, reason, result, time.perf_counter() - started, length)
+
+
+def _free_cells(grid: GridMap) -> int:
+    return int(grid.blocked.size - np.count_nonzero(grid.blocked))
+
+
+_CELL = re.compile(r'cell \((?:row )?(\d+), (?:col )?(\d+)\)')
+
+
+def _label_cells(text: str, grid: GridMap) -> str:
+    """Write every ``cell (r, c)`` of a core message as row, col and its centre in metres."""
+    def label(match: re.Match) -> str:
+        row, col = int(match.group(1)), int(match.group(2))
+        x = grid.origin_x_m + (col + 0.5) * grid.resolution_m
+        y = grid.origin_y_m + (row + 0.5) * grid.resolution_m
+        return f'cell (row {row}, col {col}) at (x {x:.2f}, y {y:.2f}) m'
+    return _CELL.sub(label, text)
+
+
+def _check_orientation(pose: PoseStamped, what: str) -> bool:
+    """
+    Refuse a pose whose orientation is not a normalised rotation about z.
+
+    An all-zero quaternion (an unset orientation) is accepted and reported as
+    False: the Path then ends facing along its last segment.
+    """
+    q = pose.pose.orientation
+    if q.x == 0.0 and q.y == 0.0 and q.z == 0.0 and q.w == 0.0:
+        return False
+    try:
+        yaw_from_quaternion(q, what=f'{what} orientation')
+    except ValueError as exc:
+        raise InvalidRequestError(str(exc)) from None
+    return True
