@@ -129,6 +129,7 @@ class ParameterPart:
         problems = validation_problems(values)
         if problems:
             raise ParameterError('; '.join(problems))
+        self._whole_sets.watch(self, self._settings_after_set)
         return settings_from_values(values)
 
     def _parameter_values(self) -> dict[str, Any]:

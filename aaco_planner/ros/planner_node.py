@@ -139,7 +139,6 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
             grace_s=OVERRUN_GRACE_S, reply_spacing_s=REPLY_SPACING_S,
             after_plan=allocator.release_memory)
         self.context.on_shutdown(self.cancel_all)
-        self._whole_sets.watch(self, self._settings_after_set)
         self._create_interfaces()
         self._scheduler.start()
         self._log_ready()
