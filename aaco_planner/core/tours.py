@@ -445,10 +445,10 @@ def leg_costs(planner: Planner, start_cell: Sequence[int],
     columns, kept, kept_bytes = {}, {}, 0
     done = 0
     with StopSignal(should_stop, _deadline(budget_s, config, t_begin)) as stop:
-        stop.check('the stop checks')
         with ThreadPoolExecutor(max_workers=_workers(workers),
                                 thread_name_prefix='aaco-tour-field') as pool:
             try:
+                stop.check('the leg-cost fields')
                 # map() yields in order and lets go of each field once yielded.
                 for cell, field in zip(distinct, pool.map(field_of, distinct)):
                     columns[cell] = field[rows].astype(np.float64)
