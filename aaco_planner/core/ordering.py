@@ -54,6 +54,7 @@ Evolutionary Computation 1(1), 53-66, 1997.
 
 M. Held and R. M. Karp, "A dynamic programming approach to sequencing
 problems", Journal of SIAM 10(1), 196-210, 1962.
+
 """
 
 from __future__ import annotations

@@ -284,7 +284,7 @@ class TourResult:
 
     @property
     def matrix(self) -> NDArray[np.float64]:
-        """The leg-cost matrix (:attr:`LegCosts.matrix`)."""
+        """Return the leg-cost matrix, :attr:`LegCosts.matrix`."""
         return self.costs.matrix
 
 
@@ -513,11 +513,10 @@ def _plan_leg(planner: Planner, costs: LegCosts, from_node: int, to_node: int,
         return TourLeg(from_node, to_node, cells, cells, 0.0, 'field', status, False,
                        time.perf_counter() - t0)
     if not reuse:
-        budget = None
-        if deadline() is not None:
-            def budget() -> float:
-                # Planner.plan counts its budget from its own start.
-                return max(deadline() - t0, 1e-6)
+        def budget() -> float:
+            # Planner.plan counts its budget from its own start; 0 is none.
+            end = deadline()
+            return 0.0 if end is None else max(end - t0, 1e-6)
         try:
             result = planner.plan(a, b, config, should_stop=should_stop, budget_s=budget)
             return TourLeg(from_node, to_node, result.raw_cells, result.waypoints_cells,
