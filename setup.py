@@ -22,7 +22,7 @@ setup(
     extras_require={
         'test': ['pytest', 'hypothesis', 'flake8', 'pydocstyle'],
         'plot': ['matplotlib'],
-        'bench': ['matplotlib', 'pyastar2d', 'scikit-image', 'pathfinding'],
+        'bench': ['matplotlib', 'pyastar2d', 'scikit-image', 'pathfinding', 'elkai', 'ortools'],
     },
     zip_safe=True,
     maintainer='aaco_planner maintainers',

@@ -77,8 +77,9 @@ __all__ = ['DEFAULT_MAX_STOPS', 'DEFAULT_FIELD_MEMORY_MB', 'BadStopError',
 
 #: The most stops (the fixed end included) a tour takes by default.
 DEFAULT_MAX_STOPS = 200
-#: Memory the kept fields may take by default [MB] (about 30 Nav2-warehouse fields).
-DEFAULT_FIELD_MEMORY_MB = 200.0
+#: Memory the kept fields may take by default [MB]: 19 Nav2-warehouse fields, so that a
+#: 50-stop tour there peaks below 400 MB (numba and numpy alone take about 170 MB).
+DEFAULT_FIELD_MEMORY_MB = 128.0
 #: The colony's time cap when the tour has no time budget [s].
 _ORDER_CAP_S = 2.0
 
@@ -479,16 +480,20 @@ def leg_costs(planner: Planner, start_cell: Sequence[int],
 
 
 def _leg_from_field(planner: Planner, a, b, field, costs: LegCosts, config: PlannerConfig,
-                    should_stop) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+                    should_stop, scratch: ScratchPool) -> tuple[NDArray[np.intp],
+                                                               NDArray[np.intp]]:
     """Return the guide down ``field`` from ``a`` and its smoothing, as the planner's 'astar'."""
     grid = planner.grid
     weight = costs.cost_weight
     cost = grid.cost if weight > 0.0 else None
     with StopSignal(should_stop) as cancel_only:
         if field is None:
-            field = cost_to_go(grid.blocked, b, stop=cancel_only, cell_cost=cost,
-                               cost_weight=weight, connectivity=costs.connectivity,
-                               dtype=np.float32)
+            # A field not kept: computed again, in a workspace the legs share (fresh
+            # arrays per leg would grow the heap by their size on every worker).
+            with scratch.borrow() as workspace:
+                field = cost_to_go(grid.blocked, b, stop=cancel_only, cell_cost=cost,
+                                   cost_weight=weight, connectivity=costs.connectivity,
+                                   dtype=np.float32, workspace=workspace)
         raw = descend(field, a, blocked=grid.blocked, cell_cost=cost, cost_weight=weight,
                       connectivity=costs.connectivity, stop=cancel_only)
         maps = ({'cost_run': planner.cost_run(), 'costly_cells': planner.costly_cells()}
@@ -501,7 +506,8 @@ def _leg_from_field(planner: Planner, a, b, field, costs: LegCosts, config: Plan
 
 
 def _plan_leg(planner: Planner, costs: LegCosts, from_node: int, to_node: int,
-              config: PlannerConfig, reuse: bool, should_stop, deadline) -> TourLeg:
+              config: PlannerConfig, reuse: bool, should_stop, deadline,
+              scratch: ScratchPool) -> TourLeg:
     t0 = time.perf_counter()
     nodes = (costs.start_cell,) + costs.stop_cells
     a, b = nodes[from_node], nodes[to_node]
@@ -524,7 +530,7 @@ def _plan_leg(planner: Planner, costs: LegCosts, from_node: int, to_node: int,
                            time.perf_counter() - t0)
         except PlanningTimeoutError:
             status = STATUS_TIMEOUT  # no time left for the guide: guide + smoothing below
-    raw, smoothed = _leg_from_field(planner, a, b, field, costs, config, should_stop)
+    raw, smoothed = _leg_from_field(planner, a, b, field, costs, config, should_stop, scratch)
     if config.smoothing != 'sampled' and not path_is_clear(planner.grid.blocked, smoothed):
         raise PlanningError(f'internal check failed: leg {from_node} -> {to_node} touches a '
                             f'blocked cell')
@@ -629,11 +635,12 @@ def plan_tour(planner: Planner, start_cell: Sequence[int],
     t_legs = time.perf_counter()
     visit = [0] + [int(node) for node in solved.order]
     reuse = config.algorithm == 'astar' and config.downsample_factor == 1
+    scratch = ScratchPool()
     with ThreadPoolExecutor(max_workers=_workers(workers),
                             thread_name_prefix='aaco-tour-leg') as pool:
         legs = tuple(pool.map(
             lambda k: _plan_leg(planner, costs, visit[k], visit[k + 1], config, reuse,
-                                should_stop, deadline),
+                                should_stop, deadline, scratch),
             range(len(visit) - 1)))
     time_legs = time.perf_counter() - t_legs
     return _joined(planner, costs, solved, legs, config, n_stops, time_fields, time_order,
