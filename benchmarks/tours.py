@@ -397,7 +397,8 @@ def figure(record: dict, planner: Planner, path) -> None:
     import matplotlib.pyplot as plt
     grid = planner.grid
     fig, ax = plt.subplots(figsize=(7, 11))
-    ax.imshow(grid.blocked, cmap='gray_r', origin='upper', interpolation='nearest')
+    # Row = y index: origin 'lower' shows the map as RViz does (y up).
+    ax.imshow(grid.blocked, cmap='gray_r', origin='lower', interpolation='nearest')
     cells = np.asarray(record['cells'])
     ax.plot(cells[:, 1], cells[:, 0], '-', color='tab:red', lw=1.2)
     sr, sc = record['start']

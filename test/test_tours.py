@@ -167,6 +167,8 @@ def test_tour_passes_every_stop_in_order_and_is_no_longer_than_astar_legs(config
     if config is ASTAR:
         assert tour.length_m == pytest.approx(leg_by_leg)
         assert all(leg.field_reused for leg in tour.legs)
+    else:   # the planner's legs compute their own fields: none is kept for them
+        assert tour.costs.fields == {}
     # The order is the optimum of the matrix.
     assert tour.order_cost == pytest.approx(held_karp_order(tour.matrix).cost)
     assert tour.time_fields_s > 0 and tour.time_legs_s > 0 and tour.time_total_s > 0

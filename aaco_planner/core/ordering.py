@@ -516,7 +516,8 @@ def colony_order(matrix: ArrayLike, *, fixed_end: bool = False, seed: int | None
     Returns
     -------
     OrderResult
-        ``exact`` only when at most two orders exist.
+        ``exact`` (and ``method`` ``'held_karp'``) for at most 3 free stops,
+        which the colony hands to :func:`held_karp_order`.
 
     Examples
     --------

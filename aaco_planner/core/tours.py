@@ -18,9 +18,10 @@ The stages:
    ``x`` *to* ``j``, so it gives the whole column ``j`` of the leg-cost
    matrix: ``matrix[i, j] = field_j[cell_i]`` is the leg from node ``i`` to
    node ``j`` (rows depart, columns arrive).  The start needs no field (it
-   is never arrived at).  A field is kept for planning its leg while the
-   kept fields fit ``field_memory_mb`` (a float32 field of the Nav2
-   warehouse is 6.7 MB); the others are computed again for their leg;
+   is never arrived at).  With ``algorithm='astar'`` legs, a field is kept
+   for planning its leg while the kept fields fit ``field_memory_mb`` (a
+   float32 field of the Nav2 warehouse is 6.7 MB); the others are computed
+   again for their leg (other legs compute their own, below);
 3. *order* (:func:`.ordering.solve_order`): exact Held-Karp up to
    ``exact_limit`` free stops, an Ant Colony System with 2-opt and Or-opt
    above it (:mod:`.ordering`), bounded by the time budget;
@@ -77,9 +78,10 @@ __all__ = ['DEFAULT_MAX_STOPS', 'DEFAULT_FIELD_MEMORY_MB', 'BadStopError',
 
 #: The most stops (the fixed end included) a tour takes by default.
 DEFAULT_MAX_STOPS = 200
-#: Memory the kept fields may take by default [MB]: 19 Nav2-warehouse fields, so that a
-#: 50-stop tour there peaks below 400 MB (numba and numpy alone take about 170 MB).
-DEFAULT_FIELD_MEMORY_MB = 128.0
+#: Memory the kept fields may take by default [MB]: 14 Nav2-warehouse fields, so that a
+#: 50-stop tour there peaks below 400 MB (numba and numpy alone take about 170 MB, the
+#: map and two field workspaces about 100 MB more).
+DEFAULT_FIELD_MEMORY_MB = 100.0
 #: The colony's time cap when the tour has no time budget [s].
 _ORDER_CAP_S = 2.0
 
@@ -309,7 +311,7 @@ def _deadline(budget_s, config: PlannerConfig, t_begin: float):
     return deadline
 
 
-def _cell(value, name: str) -> tuple[int, int] | None:
+def _cell(value) -> tuple[int, int] | None:
     """Return ``value`` as an integer ``(row, col)`` pair, or None when it is not one."""
     try:
         row, col = value
@@ -330,7 +332,7 @@ def _checked_stops(planner: Planner, start_cell, stop_cells, end_cell,
     if count > max_stops:
         raise TooManyStopsError(f'{count} stops (the end included) is more than max_stops = '
                                 f'{max_stops}')
-    start = _cell(start_cell, 'start')
+    start = _cell(start_cell)
     if start is None or not grid.contains(*start):
         raise StartOutsideMapError(f'start cell {start_cell!r} is not a cell of the '
                                    f'{grid.height} x {grid.width} (rows x cols) map')
@@ -345,7 +347,7 @@ def _checked_stops(planner: Planner, start_cell, stop_cells, end_cell,
     for k, value in enumerate(asked):
         index = k if k < len(stop_cells) else None
         name = f'stop {k}' if index is not None else 'the end stop'
-        cell = _cell(value, name)
+        cell = _cell(value)
         if cell is None or not grid.contains(*cell):
             problems.append((index, 'outside_map',
                              f'{name} {value!r} is outside the {grid.height} x {grid.width} '
@@ -480,8 +482,7 @@ def leg_costs(planner: Planner, start_cell: Sequence[int],
 
 
 def _leg_from_field(planner: Planner, a, b, field, costs: LegCosts, config: PlannerConfig,
-                    should_stop, scratch: ScratchPool) -> tuple[NDArray[np.intp],
-                                                               NDArray[np.intp]]:
+                    should_stop, scratch: ScratchPool) -> tuple[NDArray, NDArray]:
     """Return the guide down ``field`` from ``a`` and its smoothing, as the planner's 'astar'."""
     grid = planner.grid
     weight = costs.cost_weight
@@ -573,8 +574,9 @@ def plan_tour(planner: Planner, start_cell: Sequence[int],
     seed : int, optional
         Of the order colony; default ``config.seed`` (-1: a fresh one).
     costs : LegCosts, optional
-        A matrix from :func:`leg_costs` for these very stops (the fields are
-        not computed again).
+        A matrix from :func:`leg_costs` for these very stops and the same
+        connectivity and ``cost_weight``: the fields are not computed again
+        (``time_fields_s`` is then 0; the fields' time is ``costs.time_s``).
     field_memory_mb, workers, max_stops
         As :func:`leg_costs`; ``workers`` plan the legs too.
 
@@ -612,10 +614,12 @@ def plan_tour(planner: Planner, start_cell: Sequence[int],
         end = deadline()
         return 0.0 if end is None else max(end - time.perf_counter(), 1e-6)
 
+    # Legs planned by Planner.plan compute their own fields: keep none for them.
+    reuse = config.algorithm == 'astar' and config.downsample_factor == 1
     if costs is None:
         costs = leg_costs(planner, start_cell, stop_cells, config, end_cell=end_cell,
-                          field_memory_mb=field_memory_mb, workers=workers,
-                          budget_s=budget_s if budget_s is not None else None,
+                          field_memory_mb=field_memory_mb if reuse else 0.0, workers=workers,
+                          budget_s=budget_s,
                           should_stop=should_stop, max_stops=max_stops)
         time_fields = costs.time_s
     else:
@@ -625,7 +629,8 @@ def plan_tour(planner: Planner, start_cell: Sequence[int],
     t_order = time.perf_counter()
     if seed is None:
         seed = config.seed if config.seed >= 0 else None
-    order_budget = left() if deadline() is not None else _ORDER_CAP_S
+    # The colony leaves at least half of what is left to the legs.
+    order_budget = _ORDER_CAP_S if deadline() is None else min(_ORDER_CAP_S, 0.5 * left())
     solved: OrderResult = solve_order(costs.matrix, fixed_end=costs.fixed_end,
                                       exact_limit=exact_limit, seed=seed,
                                       budget_s=order_budget, should_stop=should_stop)
@@ -634,7 +639,6 @@ def plan_tour(planner: Planner, start_cell: Sequence[int],
     time_order = time.perf_counter() - t_order
     t_legs = time.perf_counter()
     visit = [0] + [int(node) for node in solved.order]
-    reuse = config.algorithm == 'astar' and config.downsample_factor == 1
     scratch = ScratchPool()
     with ThreadPoolExecutor(max_workers=_workers(workers),
                             thread_name_prefix='aaco-tour-leg') as pool:
