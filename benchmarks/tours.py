@@ -402,12 +402,12 @@ def figure(record: dict, planner: Planner, path) -> None:
     cells = np.asarray(record['cells'])
     ax.plot(cells[:, 1], cells[:, 0], '-', color='tab:red', lw=1.2)
     sr, sc = record['start']
-    ax.plot(sc, sr, 's', color='tab:green', ms=9, label='start')
+    ax.plot(sc, sr, 's', color='tab:green', ms=9)
     for k, (r, c) in enumerate(record['stops'], start=1):
         ax.plot(c, r, 'o', color='tab:blue', ms=11)
         ax.text(c, r, str(k), color='white', ha='center', va='center', fontsize=7)
-    ax.set_title('A 20-stop tour on the Nav2 warehouse (stops numbered in visiting order)')
-    ax.legend(loc='lower right')
+    ax.set_title('A 20-stop tour on the Nav2 warehouse: start green, stops numbered in '
+                 'visiting order', fontsize=10)
     ax.set_axis_off()
     fig.tight_layout()
     fig.savefig(path, dpi=110)
