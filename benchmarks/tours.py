@@ -375,6 +375,15 @@ def _targets(records, ratios, rss) -> list[str]:
         gain = 1.0 - colony / hand
         out.append(f'- N = 50: colony mean {gain * 100:.2f} % below nearest neighbour + '
                    f'2-opt (target >= 1 %: {"met" if gain >= 0.01 else "NOT met"}).')
+        best = [min(min(v['costs']) for v in r['orders'].values()) for r in group]
+        at_best = sum(max(r['orders']['tour solver']['costs']) <= b * (1 + 1e-9)
+                      for r, b in zip(group, best))
+        hand_gap = statistics.fmean(r['orders']['nearest neighbour + 2-opt']['costs'][0] / b
+                                    for r, b in zip(group, best)) - 1.0
+        out.append(f'  (every colony seed found the best known order on {at_best} of '
+                   f'{len(group)} sets; nearest neighbour + 2-opt is on average '
+                   f'{hand_gap * 100:.2f} % above the best known: the room any solver has '
+                   f'on these matrices.)')
     for n_stops, limit in ((20, 2.0), (50, 5.0)):
         for label in ('astar', 'default'):
             group = [r[f'tour_{label}']['total_s'] for r in records
