@@ -288,3 +288,22 @@ def test_trivial_tours():
     assert same.length_m == 0.0 and same.waypoints_cells.tolist() == [[20, 4]]
     only_end = plan_tour(planner, (20, 4), [], ASTAR, end_cell=(3, 5))
     assert only_end.order == () and tuple(only_end.waypoints_cells[-1]) == (3, 5)
+
+
+def test_cost_weighted_tour_orders_by_the_weighted_legs():
+    rng = np.random.default_rng(3)
+    cost = np.where(GRID.blocked, 0.0, rng.uniform(0.0, 0.9, GRID.blocked.shape))
+    planner = Planner(GRID.with_cost(cost.astype(np.float32)))
+    config = ASTAR.replace(cost_weight=3.0)
+    tour = plan_tour(planner, (20, 4), STOPS[:6], config)
+    plain = leg_costs(Planner(GRID), (20, 4), STOPS[:6], ASTAR)
+    assert tour.costs.cost_weight == 3.0
+    off = ~np.eye(7, dtype=bool)
+    off[:, 0] = False
+    assert (tour.matrix[off] > plain.matrix[off]).all()
+    assert tour.order_cost == pytest.approx(held_karp_order(tour.matrix).cost)
+    _assert_passes_every_stop(tour, STOPS[:6], (20, 4))
+    # J of the joined path is the sum of the legs' J, each as Planner.plan gives it.
+    points = [(20, 4)] + [STOPS[i] for i in tour.order]
+    legs = [planner.plan(a, b, config) for a, b in zip(points[:-1], points[1:])]
+    assert tour.objective == pytest.approx(sum(leg.objective for leg in legs))
