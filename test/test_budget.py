@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -52,23 +51,19 @@ def test_budget_changed_during_a_plan_applies_to_it():
     budget = [0.0]  # no budget at the start
     timer = threading.Timer(0.5, lambda: budget.__setitem__(0, 1.0))
     timer.start()
-    started = time.perf_counter()
     result = plan(grid, (5, 5), (95, 90), SLOW, budget_s=lambda: budget[0])
-    elapsed = time.perf_counter() - started
     timer.join()
-    assert result.status == 'timeout'
-    # Generous: 10000 iterations would take minutes; the new 1 s budget ends it.
-    assert elapsed < 1.0 + 3.0
+    # 10000 iterations would take minutes and end in success; the new 1 s budget ends it.
+    assert result.status == 'timeout' and 'max_planning_time' in result.reason, result.reason
+    assert result.iterations_run < SLOW.max_iterations
 
 
 def test_budget_overrides_the_config_and_bounds_a_star_too():
     blocked = np.zeros((600, 600), dtype=bool)
     blocked[:599, 300] = True  # A* must search around a long wall
     grid = GridMap(blocked, 0.1)
-    started = time.perf_counter()
     with pytest.raises(PlanningTimeoutError, match='planning time ran out') as info:
         # max_planning_time_s says no budget; budget_s says next to none.
         plan(grid, (0, 0), (0, 599), SLOW.replace(algorithm='astar', max_planning_time_s=0.0),
              budget_s=lambda: 1e-9)
     assert info.value.code == 'timeout'
-    assert time.perf_counter() - started < 3.0

@@ -112,6 +112,7 @@ def fake_result(grid: GridMap, cells) -> PlanResult:
         requested_start_cell=tuple(cells[0]), requested_goal_cell=(0, 0), source='astar')
 
 
+@pytest.mark.timing
 def test_save_plan_png_on_the_bundled_warehouse_is_fast(tmp_path):
     pytest.importorskip('matplotlib')
     from aaco_planner.plotting import save_plan_png
@@ -383,20 +384,15 @@ def test_png_output(gap_map, tmp_path, capsys):
 
 
 @requires_planner
-def test_console_exit_codes_through_a_subprocess(tmp_path, gap_map):
+def test_console_exit_codes_through_a_subprocess(tmp_path):
+    # One process start shows that main()'s code reaches the shell; the in-process tests
+    # (test_no_path_exit_3, test_bad_input_exit_2, ...) check which code each case gets.
     split = write_movingai(tmp_path / 'split.map', SPLIT_MAP_ROWS)
-    env_cmd = [sys.executable, '-m', 'aaco_planner.cli']
-    ok = subprocess.run(env_cmd + [str(gap_map), '--start', '1', '1', '--goal', '9', '9',
-                                   '--json', '--algorithm', 'astar'],
-                        capture_output=True, text=True, cwd=REPO, timeout=60)
-    assert ok.returncode == 0, ok.stderr
-    assert json.loads(ok.stdout)['waypoints_cells'][-1] == [9, 9]
-    none = subprocess.run(env_cmd + [str(split), '--start', '0', '0', '--goal', '6', '6'],
+    none = subprocess.run([sys.executable, '-m', 'aaco_planner.cli', str(split),
+                           '--start', '0', '0', '--goal', '6', '6', '--json'],
                           capture_output=True, text=True, cwd=REPO, timeout=60)
-    assert none.returncode == 3
-    bad = subprocess.run(env_cmd + [str(split), '--start', '0'],
-                         capture_output=True, text=True, cwd=REPO, timeout=60)
-    assert bad.returncode == 2 and 'usage' in bad.stderr
+    assert none.returncode == 3, none.stderr
+    assert json.loads(none.stdout)['code'] == 'no_path'
 
 
 @requires_planner

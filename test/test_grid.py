@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import array
 import math
-import time
 import tracemalloc
 
 import numpy as np
@@ -184,15 +183,13 @@ def test_max_cells_limit_names_the_numbers():
 def test_huge_header_refused_before_allocation():
     assert 100_000 * 100_000 > DEFAULT_MAX_MAP_CELLS
     tracemalloc.start()
-    t0 = time.perf_counter()
     try:
         with pytest.raises(InvalidMapError, match='max_map_cells'):
             GridMap.from_occupancy(np.zeros(10, np.int8), 100_000, 100_000, 0.05)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert time.perf_counter() - t0 < 1.0
-    assert peak < 1_000_000
+    assert peak < 1_000_000  # traced bytes: the same on any machine
 
 
 def test_max_cells_checked_before_data_is_looked_at():

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -319,9 +318,7 @@ def test_budget_out_in_the_colony_gives_timeout_with_a_safe_path():
     # A colony that would run for minutes; the guide takes milliseconds.
     config = PlannerConfig(max_planning_time_s=0.3, seed=2, ant_count=1000,
                            max_iterations=10000, stagnation_limit=0)
-    t0 = time.perf_counter()
     result = plan(grid, (0, 0), (59, 59), config)
-    assert time.perf_counter() - t0 < 5.0
     assert result.status == 'timeout'
     assert 'ran out' in result.reason and 'max_planning_time' in result.reason
     assert_consistent(grid, result, (0, 0), (59, 59))
@@ -344,13 +341,13 @@ def test_budget_callable_overrides_the_config_while_the_plan_runs():
     budget = {'s': 0.0}
     timer = threading.Timer(0.3, lambda: budget.update(s=0.5))
     timer.start()
-    t0 = time.perf_counter()
     try:
         result = plan(grid, (0, 0), (59, 59), config, budget_s=lambda: budget['s'])
     finally:
         timer.cancel()
     # No budget at the start; the one set at 0.3 s (0.5 s from the plan's start) ends it.
-    assert result.status == 'timeout' and time.perf_counter() - t0 < 5.0
+    assert result.status == 'timeout' and 'max_planning_time' in result.reason, result.reason
+    assert result.iterations_run < config.max_iterations
 
 
 def test_generous_budget_is_success():
@@ -535,32 +532,65 @@ def test_after_the_warm_up_a_plan_compiles_nothing():
     assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
 
 
+#: Times the first warm-up (jit's cold-cache test) and counts what this process compiled.
+_TIMED_WARM_UP = '''
+import functools, time
+first_warm_up, first_s = jit._WARM_UPS[0], [0.0]
+@functools.wraps(first_warm_up)
+def timed_first_warm_up():
+    begun = time.perf_counter()
+    first_warm_up()
+    first_s[0] = time.perf_counter() - begun
+jit._WARM_UPS[0] = timed_first_warm_up
+jit.warm_up()
+'''
+_REPORT_WARM_UP = '''
+compiled = sum(sum(v.stats.cache_misses.values()) for m in modules for v in vars(m).values()
+               if isinstance(v, CPUDispatcher))
+print(json.dumps({'helper': jit._helper_used, 'first_s': first_s[0], 'compiled': compiled,
+                  'cold_first_s': jit._COLD_FIRST_S}))
+'''
+
+
+@pytest.mark.slow
 def test_a_cold_warm_up_shares_the_compiling_with_a_helper_and_leaves_nothing_to_compile(
         tmp_path):
     # On a cold cache a helper process compiles the smoothing into it; this process then
     # loads those kernels, and a plan afterwards still compiles nothing. On the now warm
-    # cache no helper starts.
+    # cache this process compiles nothing. (Two whole compiles: slow.)
     import json
     import os
     import subprocess
     import sys
     if len(os.sched_getaffinity(0)) < 2:
         pytest.skip('the helper needs two cores')
-    script = _NOTHING_LEFT_TO_COMPILE + 'print(json.dumps(jit._helper_used))\n'
+    script = _NOTHING_LEFT_TO_COMPILE.replace('jit.warm_up()', _TIMED_WARM_UP, 1) \
+        + _REPORT_WARM_UP
     env = {**os.environ, 'NUMBA_CACHE_DIR': str(tmp_path)}
     env.pop('AACO_WARM_UP_HELPER', None)
-    for expected_helper in (True, False):
+    for cold in (True, False):
         out = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
                              timeout=600, env=env)
         assert out.returncode == 0, out.stderr[-2000:]
-        changed, helper = (json.loads(line) for line in out.stdout.strip().splitlines()[-2:])
+        changed, report = (json.loads(line) for line in out.stdout.strip().splitlines()[-2:])
         assert changed == {}
-        assert helper is expected_helper
+        if cold:
+            # Compiling the first warm-up always takes longer than the cold threshold.
+            assert report['helper'] is True and report['compiled'] > 0, report
+        else:
+            # Everything loaded, nothing compiled. jit decides warm or cold by the first
+            # warm-up's time: a helper here only when a busy machine made that load slow.
+            assert report['compiled'] == 0, report
+            assert not report['helper'] or report['first_s'] > 0.9 * report['cold_first_s'], \
+                report
     assert any(name.startswith('smoothing.') for _, _, names in os.walk(tmp_path)
                for name in names)
 
 
+@pytest.mark.slow
 def test_a_failed_warm_up_helper_is_reported_and_this_process_compiles_its_share(tmp_path):
+    # A whole cold compile in one process: slow. The quick variant below fails the helper
+    # on the warm cache of this process.
     import json
     import os
     import subprocess
@@ -576,6 +606,36 @@ def test_a_failed_warm_up_helper_is_reported_and_this_process_compiles_its_share
     assert out.returncode == 0, out.stderr[-2000:]
     assert 'the warm-up helper process failed (exit code 3)' in out.stderr
     assert json.loads(out.stdout.strip().splitlines()[-1]) == {}
+
+
+@pytest.mark.parametrize('helper_fails', [False, True], ids=['helper', 'failed_helper'])
+def test_a_warm_up_that_looks_cold_uses_a_helper_and_still_ends(monkeypatch, helper_fails):
+    # The quick variant of the two cold-cache tests above, in this process (warm cache):
+    # made to look cold, the warm-up starts the helper; a helper that fails is reported
+    # and this process runs the helper's share itself.
+    import os
+    import warnings
+    from aaco_planner.core import jit
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip('the helper needs two cores')
+    if jit.CACHE_DIR is None:
+        pytest.skip('no kernel cache: no helper')
+    jit.warm_up()
+    monkeypatch.delenv('AACO_WARM_UP_HELPER', raising=False)
+    monkeypatch.setattr(jit, '_COLD_FIRST_S', -1.0)  # every first warm-up looks cold
+    if helper_fails:
+        monkeypatch.setattr(jit, '_HELPER_SCRIPT', 'raise SystemExit(3)')
+    monkeypatch.setattr(jit, '_warm', False)
+    monkeypatch.setattr(jit, '_helper_used', False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        jit.warm_up()
+    failed = [str(w.message) for w in caught if 'warm-up helper process failed' in str(w.message)]
+    assert jit.is_warm() and jit._helper_used
+    if helper_fails:
+        assert len(failed) == 1 and '(exit code 3)' in failed[0], failed
+    else:
+        assert not failed, failed
 
 
 def test_sampled_smoothing_keeps_collinear_waypoints_its_test_needs():

@@ -460,7 +460,9 @@ def test_stop_before_start_returns_raw_paths(shortcut):
         assert np.array_equal(out, smoothing._dedupe(raw))
 
 
-def test_stop_mid_way_keeps_a_valid_path():
+@pytest.mark.parametrize('timed', [False, pytest.param(True, marks=pytest.mark.timing)],
+                         ids=['stops', 'within_half_the_time'])
+def test_stop_mid_way_keeps_a_valid_path(timed):
     rng = np.random.default_rng(77)
     blocked = rng.random((90, 90)) < 0.05
     raw = random_walk(blocked, rng, 12000)
@@ -487,7 +489,7 @@ def test_stop_mid_way_keeps_a_valid_path():
         assert path_is_clear(blocked, out) == path_is_clear(blocked, raw)
         if shortcut == 'optimal':
             assert not np.array_equal(out, full)
-            assert finished - stop_at[0] < full_s / 2         # it stopped, not finished
+            assert not timed or finished - stop_at[0] < full_s / 2  # it stopped, not finished
 
 
 # ---------------------------------------------------------------------------
