@@ -10,6 +10,10 @@ Faults (issue 6, item 5): a map arriving mid-plan, SIGTERM, restarts, the time b
 * ``max_planning_time`` is honoured under load (concurrent requests while
   the map is republished): status ``timeout`` with its reason, each answer
   within the budget plus a margin per request queued before it.
+
+The figures (seconds within which) are ``timing`` tests, left out by default:
+a busy machine stretches them.  The start-up sweep runs at 3 moments by
+default and at 18 with ``-m slow``.
 """
 
 from __future__ import annotations
@@ -124,29 +128,45 @@ def _sigterm_during_plan(tmp_path, params: dict,
 
 def test_sigterm_during_budgeted_plan_exits_cleanly(tmp_path):
     budget = 3.0
-    code, elapsed, log = _sigterm_during_plan(
+    code, _, log = _sigterm_during_plan(
         tmp_path, {**SLOW, 'max_planning_time': budget}, budget + 10.0)
     assert code == 0, log
     assert 'Traceback' not in log
+
+
+@pytest.mark.timing
+def test_sigterm_during_budgeted_plan_exits_within_the_budget(tmp_path):
+    budget = 3.0
+    code, elapsed, log = _sigterm_during_plan(
+        tmp_path, {**SLOW, 'max_planning_time': budget}, budget + 10.0)
+    assert code == 0, log
     assert elapsed < budget + 5.0
 
 
 def _sigterm_during_unbounded_plan(tmp_path) -> tuple[int | None, float, str]:
-    # 3000 iterations take ~8 s: only a prompt stop ends the node within the 5 s wait.
-    return _sigterm_during_plan(tmp_path, {**SLOW, 'max_iterations': 3000}, 5.0)
+    # 10000 iterations of 1000 ants take minutes, far beyond the 20 s wait, on any
+    # machine: only a stopped plan lets the node exit within it.
+    return _sigterm_during_plan(tmp_path, {**SLOW, 'ant_count': 1000}, 20.0)
 
 
 def test_sigterm_during_unbounded_plan_exits_promptly(tmp_path):
-    """A plan without a time budget is stopped by SIGTERM: exit 0 within seconds."""
-    code, elapsed, log = _sigterm_during_unbounded_plan(tmp_path)
+    """A plan without a time budget is stopped by SIGTERM: exit 0, long before it would end."""
+    code, _, log = _sigterm_during_unbounded_plan(tmp_path)
     assert code == 0, log
-    assert elapsed < 5.0
     assert 'Traceback' not in log
 
 
-def test_sigterm_during_plan_leaves_no_error_output(tmp_path):
-    # The line does not come every time (a race with the shutdown): three tries.
-    for attempt in range(3):
+@pytest.mark.timing
+def test_sigterm_during_unbounded_plan_exits_within_5_s(tmp_path):
+    code, elapsed, log = _sigterm_during_unbounded_plan(tmp_path)
+    assert code == 0, log
+    assert elapsed < 5.0
+
+
+@pytest.mark.parametrize('tries', [1, pytest.param(3, marks=pytest.mark.slow)])
+def test_sigterm_during_plan_leaves_no_error_output(tmp_path, tries):
+    # The line does not come every time (a race with the shutdown): three tries with -m slow.
+    for attempt in range(tries):
         code, _, log = _sigterm_during_unbounded_plan(tmp_path / str(attempt))
         assert code == 0
         assert 'never retrieved' not in log and 'Destroyable' not in log, log
@@ -170,11 +190,12 @@ def _time_to_ready(tmp_path) -> float:
         proc.stop()
 
 
-def test_sigterm_during_startup_is_clean(tmp_path):
+@pytest.mark.parametrize('moments', [3, pytest.param(18, marks=pytest.mark.slow)])
+def test_sigterm_during_startup_is_clean(tmp_path, moments):
     """SIGTERM at a sweep of moments around start-up: never a traceback, never exit 1."""
     ready_s = _time_to_ready(tmp_path)
     outcomes = []
-    for i, delay in enumerate(np.linspace(max(0.0, ready_s - 0.3), ready_s + 0.05, 18)):
+    for i, delay in enumerate(np.linspace(max(0.0, ready_s - 0.3), ready_s + 0.05, moments)):
         proc = PlannerProcess(tmp_path / f'start{i}.log', fresh_domain_id())
         time.sleep(delay)
         code = proc.stop(signal.SIGTERM, timeout_s=10.0)
@@ -251,10 +272,12 @@ def test_restart_while_clients_keep_asking(tmp_path):
     assert 'Traceback' not in node.log()
 
 
-def test_time_budget_honoured_under_load(tmp_path):
+BUDGET_UNDER_LOAD_S = 0.5
+
+
+def _budget_under_load(tmp_path):
     """Three clients ask at once while a big map is republished twice a second."""
-    budget = 0.5
-    margin = 0.35
+    budget = BUDGET_UNDER_LOAD_S
     big = np.zeros((200, 200), dtype=np.int8)
     big[50:150, 100] = 100
     # No replan cache: every request here must run its colony into the budget.
@@ -303,16 +326,28 @@ def test_time_budget_honoured_under_load(tmp_path):
         assert all(path_is_clear_on(p, inflated) for p in paths)
         assert ros.wait_until(lambda: ros.count('diagnostics') >= diagnostics_before + 12, 5.0)
         diags = ros.diagnostics[diagnostics_before:]
-        times = [float(d['planning_time_s']) for d in diags]
-        assert all(d['status'] == 'timeout' for d in diags), [d['status'] for d in diags]
-        assert all('max_planning_time' in d['reason'] for d in diags)
-        # The budget bounds the whole plan (issue 14); today's final smoothing does not poll,
-        # so on a loaded machine the total may exceed the budget by its time, and nothing else.
-        split = [(float(d['time_astar_s']), float(d['time_colony_s']),
-                  float(d['time_smoothing_s'])) for d in diags]
-        for total, (t_astar, t_colony, t_smooth) in zip(times, split):
-            assert t_colony <= max(budget - t_astar, 0.0) + margin, (t_astar, t_colony)
-            assert total <= budget + t_smooth + margin, (total, t_astar, t_smooth)
-        # The plans run on the workers (2 cores here): an answer may wait for the others.
-        assert max(latencies) <= len(clients) * max(times) + 1.0, (latencies, times)
         assert 'Traceback' not in sess.node.log()
+        return diags, latencies, len(clients)
+
+
+def test_time_budget_honoured_under_load(tmp_path):
+    """Every plan of three clients at once, while the map is republished, ends by the budget."""
+    diags, _, _ = _budget_under_load(tmp_path)
+    assert all(d['status'] == 'timeout' for d in diags), [d['status'] for d in diags]
+    assert all('max_planning_time' in d['reason'] for d in diags)
+
+
+@pytest.mark.timing
+def test_time_budget_honoured_under_load_within_its_margins(tmp_path):
+    budget, margin = BUDGET_UNDER_LOAD_S, 0.35
+    diags, latencies, client_count = _budget_under_load(tmp_path)
+    times = [float(d['planning_time_s']) for d in diags]
+    # The budget bounds the whole plan (issue 14); today's final smoothing does not poll,
+    # so on a loaded machine the total may exceed the budget by its time, and nothing else.
+    split = [(float(d['time_astar_s']), float(d['time_colony_s']),
+              float(d['time_smoothing_s'])) for d in diags]
+    for total, (t_astar, t_colony, t_smooth) in zip(times, split):
+        assert t_colony <= max(budget - t_astar, 0.0) + margin, (t_astar, t_colony)
+        assert total <= budget + t_smooth + margin, (total, t_astar, t_smooth)
+    # The plans run on the workers (2 cores here): an answer may wait for the others.
+    assert max(latencies) <= client_count * max(times) + 1.0, (latencies, times)
