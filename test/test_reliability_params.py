@@ -66,7 +66,14 @@ BAD_STARTUP = [
 ]
 
 
-@pytest.mark.parametrize('arg,name,words', BAD_STARTUP, ids=[c[0] for c in BAD_STARTUP])
+#: One refusal of each kind (range, rclpy's type, choice, cross-field, empty) by default:
+#: each case is a node start; the whole sweep with -m slow.
+QUICK_STARTUP = {'alpha:=-1.0', 'alpha:=1', 'algorithm:=foo', 'tau_astar:=1.0', "map_topic:=''"}
+
+
+@pytest.mark.parametrize('arg,name,words', [
+    pytest.param(*case, id=case[0], marks=() if case[0] in QUICK_STARTUP else pytest.mark.slow)
+    for case in BAD_STARTUP])
 def test_startup_bad_parameter_exits_with_message(arg, name, words):
     result = _run_startup(['-p', arg])
     output = result.stdout + result.stderr
