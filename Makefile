@@ -23,8 +23,14 @@ $(STAMP): setup.py setup.cfg package.xml Makefile
 demo: venv
 	$(VPY) -m aaco_planner.demo
 
+# Two pytest-xdist workers: most ROS tests wait on node subprocesses and DDS, not
+# on the CPU. One test file per worker (module-scoped nodes start once); the
+# kernels are compiled once before the workers start (test/conftest.py).
+# `make test TEST_WORKERS=0` runs in this process alone.
+TEST_WORKERS ?= 2
+
 test: venv
-	$(VPY) -m pytest
+	$(VPY) -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 test-fast: venv
 	$(VPY) -m pytest -m 'not ros and not slow and not linter'

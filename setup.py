@@ -20,7 +20,7 @@ setup(
     ],
     install_requires=['setuptools', 'numpy', 'numba'],
     extras_require={
-        'test': ['pytest', 'hypothesis', 'flake8', 'pydocstyle'],
+        'test': ['pytest', 'pytest-xdist', 'hypothesis', 'flake8', 'pydocstyle'],
         'plot': ['matplotlib'],
         'bench': ['matplotlib', 'pyastar2d', 'scikit-image', 'pathfinding'],
     },
