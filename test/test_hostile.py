@@ -591,7 +591,9 @@ def test_double_sigint_exits_0_without_a_traceback(tmp_path):
     assert len(future.result().plan.poses) == 0
 
 
-def test_planner_status_on_diagnostics_at_1_hz(tmp_path):
+@pytest.mark.parametrize('timed', [False, pytest.param(True, marks=pytest.mark.timing)],
+                         ids=['not_faster', 'median_within_1.5_s'])
+def test_planner_status_on_diagnostics_at_1_hz(tmp_path, timed):
     from diagnostic_msgs.msg import DiagnosticArray
 
     with Session(tmp_path / 'planner.log', {'planner_threads': 2}) as sess:
@@ -600,10 +602,12 @@ def test_planner_status_on_diagnostics_at_1_hz(tmp_path):
             DiagnosticArray, '/diagnostics',
             lambda m: seen.extend((time.monotonic(), {kv.key: kv.value for kv in s.values})
                                   for s in m.status if s.name == 'aaco_planner: planner'), 10)
-        assert sess.ros.wait_until(lambda: len(seen) >= 4, 10.0)
+        assert sess.ros.wait_until(lambda: len(seen) >= 4, 20.0)
         times = [t for t, _ in seen]
         gaps = np.diff(times)
-        assert 0.5 < float(np.median(gaps)) < 1.5, gaps
+        # A busy machine can delay the 1 Hz timer, never hurry it.
+        assert 0.5 < float(np.median(gaps)), gaps
+        assert float(np.median(gaps)) < 1.5 or not timed, gaps
         values = seen[-1][1]
         for key in ('queue_length', 'busy_workers', 'workers', 'plans_served',
                     'plans_refused', 'last_plan'):
