@@ -28,12 +28,12 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import NoPathError, PlanningCancelledError, PlanningTimeoutError
+from .errors import NoPathError
 from .jit import kernel, register_warm_up
-from .line_of_sight import derived_of_immutable
+from .costs import padded_cost_layer
 from .moves import CONNECTIVITIES, KNIGHT_OFFSETS, move_table, NEIGHBOUR_OFFSETS, path_length
 from .moves import SQRT2, SQRT5, STEP_COSTS, weighted_knight_step, weighted_step
-from .stop import CANCELLED, OUT_OF_TIME, StopSignal
+from .stop import raise_if_stopped, StopSignal
 
 __all__ = ['astar', 'path_length', 'CONNECTIVITIES', 'NEIGHBOUR_OFFSETS', 'STEP_COSTS']
 
@@ -326,44 +326,12 @@ def _inside_and_free(blocked: NDArray[np.bool_], cell) -> bool:
     return 0 <= row < height and 0 <= col < width and not blocked[row, col]
 
 
-def _padded_cost(cell_cost, cost_weight: float, shape: tuple[int, int],
-                 pad: int) -> tuple[NDArray[np.float32], float]:
-    """Return the flat padded cost layer and the weight the kernels use (0: no layer)."""
-    cost_weight = float(cost_weight)
-    if not np.isfinite(cost_weight) or cost_weight < 0.0:
-        raise ValueError(f'cost_weight must be finite and >= 0, got {cost_weight!r}')
-    if cell_cost is None or cost_weight == 0.0:
-        return np.zeros(1, dtype=np.float32), 0.0
-    cell_cost = np.asarray(cell_cost)
-    if cell_cost.shape != shape:
-        raise ValueError(f'cell_cost has shape {cell_cost.shape}, the grid {shape}')
-
-    def make() -> NDArray[np.float32]:
-        if not (np.all(cell_cost >= 0.0) and np.all(cell_cost < 1.0)):
-            raise ValueError('cell_cost must lie in [0, 1)')
-        padded = np.zeros((shape[0] + 2 * pad, shape[1] + 2 * pad), dtype=np.float32)
-        padded[pad:pad + shape[0], pad:pad + shape[1]] = cell_cost
-        return padded.ravel()
-
-    # A GridMap's layer is immutable: checked and padded once per map (3 ms on 1.7 M cells).
-    return derived_of_immutable(cell_cost, f'padded cost {pad}', make), cost_weight
-
-
 def _stop_context(stop: StopSignal | None, should_stop, deadline):
     """Return ``(context manager, stop signal or None)`` for the old keyword arguments."""
     if stop is not None or (should_stop is None and deadline is None):
         return contextlib.nullcontext(), stop
     signal = StopSignal(should_stop, None if deadline is None else (lambda: deadline))
     return signal, signal
-
-
-def _raise_stopped(status: int, what: str, progress: str = '') -> None:
-    """Raise the error of a kernel stopped by the flag (``progress``: how far it got)."""
-    after = f' after {progress}' if progress else ''
-    if status == CANCELLED:
-        raise PlanningCancelledError(f'{what} cancelled{after}')
-    if status == OUT_OF_TIME:
-        raise PlanningTimeoutError(f'{what} ran out of time{after}')
 
 
 def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int], *,
@@ -441,7 +409,7 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     stride = width + 2 * pad
     padded = np.zeros((height + 2 * pad, stride), dtype=np.uint8)  # 1 free, 0 blocked
     padded[pad:pad + height, pad:pad + width] = ~blocked
-    cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, pad)
+    cost, weight = padded_cost_layer(cell_cost, cost_weight, blocked.shape, pad)
     offsets, lengths, cross_a, cross_b = move_table(connectivity, stride)
     moves = np.concatenate([NEIGHBOUR_OFFSETS, KNIGHT_OFFSETS])[:len(offsets)]
     s = (int(start[0]) + pad) * stride + int(start[1]) + pad
@@ -457,7 +425,7 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
         status, flat, total, expansions = _astar_kernel(
             padded.ravel(), cost, weight, np.int64(s), np.int64(t), np.int64(stride), key_scale,
             offsets, lengths, cross_a, cross_b, moves[:, 0].copy(), moves[:, 1].copy(), flag)
-    _raise_stopped(status, 'A*', f'{expansions} expansions')
+    raise_if_stopped(status, 'A*', f'{expansions} expansions')
     if status != _FOUND:
         raise NoPathError(f'no {connectivity}-connected path from {tuple(start)} to '
                           f'{tuple(goal)} ({expansions} cells searched)')

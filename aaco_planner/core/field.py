@@ -23,10 +23,12 @@ float32 rounding).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import DTypeLike, NDArray
 
-from .astar import _padded_cost, _raise_stopped
+from .costs import padded_cost_layer
 from .errors import NoPathError
 from .jit import kernel, register_warm_up
 from .line_of_sight import kernel_array
@@ -34,7 +36,7 @@ from .moves import CONNECTIVITIES, KNIGHT_COSTS, KNIGHT_CROSSED, KNIGHT_OFFSETS,
 from .moves import NEIGHBOUR_OFFSETS, SQRT2, SQRT5, STEP_COSTS, weighted_knight_step
 from .moves import weighted_step
 from .scratch import Scratch
-from .stop import StopSignal
+from .stop import raise_if_stopped, StopSignal
 
 __all__ = ['cost_to_go', 'descend']
 
@@ -45,21 +47,76 @@ _BLOCKED, _FREE, _NODE, _DONE = 0, 1, 2, 3
 _POLL_MASK = 1023
 
 
+class _FieldSearch(NamedTuple):
+    """The arrays of one field search, on the padded flat grid."""
+
+    #: uint8, one of _BLOCKED, _FREE, _NODE, _DONE per cell (see :func:`_field_kernel`).
+    cells: NDArray[np.uint8]
+    #: float32 cost layer (one element when ``cost_weight`` is 0).
+    cost: NDArray[np.float32]
+    cost_weight: float
+    #: Row length of the padded grid [cells].
+    stride: np.int64
+    #: The stop flag (:class:`.stop.StopSignal`).
+    flag: NDArray[np.int8]
+    #: float64 cost to the goal per cell, filled by the search.
+    dist: NDArray[np.float64]
+
+
+class _MoveTable(NamedTuple):
+    """Flat offsets and lengths of the moves, as :func:`.moves.move_table` returns them."""
+
+    offsets: NDArray[np.int64]
+    lengths: NDArray[np.float64]
+    cross_a: NDArray[np.int64]
+    cross_b: NDArray[np.int64]
+
+
+class _BucketQueue(NamedTuple):
+    """
+    The ring of buckets: linked lists of entries from one pool.
+
+    ``state = [bucket, live entries, entries used, first recycled entry,
+    settled cells]`` carries the queue between calls of the run kernels.
+    """
+
+    head: NDArray[np.int32]
+    entry_node: NDArray[np.int32]
+    entry_next: NDArray[np.int32]
+    state: NDArray[np.int64]
+
+
+@kernel(inline='always')
+def _push(queue, node, distance, free_entry, used):
+    """Queue ``node`` in the bucket of ``distance``; return ``(free_entry, used)``."""
+    if free_entry != -1:
+        entry = free_entry    # a recycled entry
+        free_entry = queue.entry_next[entry]
+    else:
+        entry = used
+        used += 1
+    slot = np.int64(distance) & (queue.head.size - 1)
+    queue.entry_node[entry] = node
+    queue.entry_next[entry] = queue.head[slot]
+    queue.head[slot] = entry
+    return free_entry, used
+
+
 @kernel
-def _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b, flag,
-               dist, head, entry_node, entry_next, state):
+def _field_run(search, moves, queue):
     """
     Settle cells until the queue is empty, the flag is up or the entry pool is full.
 
     The moves are any table of :func:`.moves.move_table` whose side cells
     need only be free (the 8 moves; 16 runs :func:`_field_run16`).
 
-    ``state = [bucket, live entries, entries used, first recycled entry,
-    settled cells]`` carries the queue between calls.  Returns 0 done, the
-    flag's value, or :data:`_GROW` (the caller grows the pool and calls
-    again); no array is reallocated in here, which keeps the loop fast.
+    Returns 0 done, the flag's value, or :data:`_GROW` (the caller grows the
+    pool and calls again); no array is reallocated in here, which keeps the
+    loop fast.
     """
-    n_moves = offsets.size
+    cells, cost, cost_weight, dist = search.cells, search.cost, search.cost_weight, search.dist
+    head, entry_node, entry_next, state = queue
+    n_moves = moves.offsets.size
     weighted = cost_weight > 0.0
     ring_mask = head.size - 1
     capacity = entry_node.size
@@ -75,8 +132,8 @@ def _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b, fla
             bucket += 1
             continue
         cur = np.int64(entry_node[e])
-        if cells[cur] != _DONE and (settled & _POLL_MASK) == 0 and flag[0] != 0:
-            status = np.int64(flag[0])
+        if cells[cur] != _DONE and (settled & _POLL_MASK) == 0 and search.flag[0] != 0:
+            status = np.int64(search.flag[0])
             break
         head[slot] = entry_next[e]
         entry_next[e] = free_entry
@@ -89,34 +146,24 @@ def _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b, fla
         d_cur = dist[cur]
         cost_cur = cost[cur] if weighted else 0.0
         for m in range(n_moves):
-            nxt = cur + offsets[m]
-            if cells[nxt] != _NODE or cells[cur + cross_a[m]] == _BLOCKED \
-                    or cells[cur + cross_b[m]] == _BLOCKED:
+            nxt = cur + moves.offsets[m]
+            if cells[nxt] != _NODE or cells[cur + moves.cross_a[m]] == _BLOCKED \
+                    or cells[cur + moves.cross_b[m]] == _BLOCKED:
                 continue
-            step = lengths[m]
+            step = moves.lengths[m]
             if weighted:
                 step = weighted_step(step, cost_weight, cost_cur, cost[nxt])
             d_new = d_cur + step
             if d_new < dist[nxt]:
                 dist[nxt] = d_new
-                if free_entry != -1:
-                    e = free_entry
-                    free_entry = entry_next[e]
-                else:
-                    e = used
-                    used += 1
-                slot = np.int64(d_new) & ring_mask
-                entry_node[e] = nxt
-                entry_next[e] = head[slot]
-                head[slot] = e
+                free_entry, used = _push(queue, nxt, d_new, free_entry, used)
                 live += 1
     state[0], state[1], state[2], state[3], state[4] = bucket, live, used, free_entry, settled
     return status
 
 
 @kernel
-def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node, entry_next,
-                 state):
+def _field_run16(search, queue):
     """
     :func:`_field_run` for the 16 moves, with the move rules unrolled.
 
@@ -125,8 +172,13 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
     diagonals (free) and the crossed cells of the knight moves (nodes, see
     :func:`cost_to_go`); a knight move's target is read only when both its
     crossed cells are nodes and the diagonal one is not yet settled.  The
-    moves that pass go to a short list, which one loop relaxes.
+    moves that pass go to a short list, which one loop relaxes.  (Helpers that
+    take the arrays would make it three times slower: a call passes arrays
+    with reference counting, even inlined.)
     """
+    cells, cost, cost_weight, dist = search.cells, search.cost, search.cost_weight, search.dist
+    stride = search.stride
+    head, entry_node, entry_next, state = queue
     weighted = cost_weight > 0.0
     ring_mask = head.size - 1
     capacity = entry_node.size
@@ -144,8 +196,8 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
             bucket += 1
             continue
         cur = np.int64(entry_node[e])
-        if cells[cur] != _DONE and (settled & _POLL_MASK) == 0 and flag[0] != 0:
-            status = np.int64(flag[0])
+        if cells[cur] != _DONE and (settled & _POLL_MASK) == 0 and search.flag[0] != 0:
+            status = np.int64(search.flag[0])
             break
         head[slot] = entry_next[e]
         entry_next[e] = free_entry
@@ -250,42 +302,33 @@ def _field_run16(cells, cost, cost_weight, stride, flag, dist, head, entry_node,
             d_new = d_cur + step
             if d_new < dist[nxt]:
                 dist[nxt] = d_new
-                if free_entry != -1:
-                    e = free_entry
-                    free_entry = entry_next[e]
-                else:
-                    e = used
-                    used += 1
-                slot = np.int64(d_new) & ring_mask
-                entry_node[e] = nxt
-                entry_next[e] = head[slot]
-                head[slot] = e
+                free_entry, used = _push(queue, nxt, d_new, free_entry, used)
                 live += 1
     state[0], state[1], state[2], state[3], state[4] = bucket, live, used, free_entry, settled
     return status
 
 
 @kernel
-def _field_kernel(cells, cost, cost_weight, goal, stride, offsets, lengths, cross_a, cross_b,
-                  flag, dist):
+def _field_kernel(search, moves, goal):
     """
-    Dijkstra from flat ``goal`` over the padded flat grid into ``dist``; return the status.
+    Dijkstra from flat ``goal`` over the padded flat grid into ``search.dist``; return the status.
 
-    ``cells`` (uint8) holds 0 for blocked, 1 for free cells the search may not
-    use (outside the node mask; the corner rule still sees them as free), 2
-    for the cells it may use; it marks settled cells 3.  With 16 moves
-    (``offsets`` of 16) the grid is padded by two cells and
+    ``search.cells`` (uint8) holds 0 for blocked, 1 for free cells the search
+    may not use (outside the node mask; the corner rule still sees them as
+    free), 2 for the cells it may use; it marks settled cells 3.  With 16
+    moves (``moves`` of 16) the grid is padded by two cells and
     :func:`_field_run16` settles them.  Status 0 done, 1 cancelled, 2 out of
     time.
     The queue is a ring of linked lists of entries from one pool; popped
     entries are recycled, so the pool stays about the size of the frontier.
     """
-    knight = offsets.size > 8
-    for k in range(cells.size):
+    knight = moves.offsets.size > 8
+    dist = search.dist
+    for k in range(dist.size):
         dist[k] = np.inf
     # A step costs in [1, max_step); a cell settled from bucket k lands in
     # k + 1 ... k + 1 + int(max_step), so this many buckets never wrap onto live ones.
-    max_step = lengths.max() * (1.0 + cost_weight)
+    max_step = moves.lengths.max() * (1.0 + search.cost_weight)
     n_buckets = 4
     while n_buckets < max_step + 3.0:
         n_buckets *= 2  # a power of two: the slot is a mask, not a division
@@ -298,12 +341,11 @@ def _field_kernel(cells, cost, cost_weight, goal, stride, offsets, lengths, cros
     dist[goal] = 0.0
     state = np.array([0, 1, 1, -1, 0], dtype=np.int64)
     while True:
+        queue = _BucketQueue(head, entry_node, entry_next, state)
         if knight:
-            status = _field_run16(cells, cost, cost_weight, stride, flag, dist, head,
-                                  entry_node, entry_next, state)
+            status = _field_run16(search, queue)
         else:
-            status = _field_run(cells, cost, cost_weight, offsets, lengths, cross_a, cross_b,
-                                flag, dist, head, entry_node, entry_next, state)
+            status = _field_run(search, moves, queue)
         if status != _GROW:
             return np.int64(status)
         used = state[2]
@@ -407,16 +449,16 @@ def cost_to_go(blocked: NDArray[np.bool_], goal: tuple[int, int], *,
     inner = padded[pad:pad + height, pad:pad + width]
     inner[...] = ~blocked   # _FREE
     inner += nodes          # _NODE where the search may go
-    cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, pad)
+    cost, weight = padded_cost_layer(cell_cost, cost_weight, blocked.shape, pad)
     offsets, lengths, cross_a, cross_b = move_table(connectivity, stride)
     if stop is not None:
         stop.poll()
     flag = stop.flag if stop is not None else np.zeros(1, dtype=np.int8)
     dist = workspace.array('field_dist', size, np.float64)  # the search fills it
-    status = _field_kernel(padded.ravel(), cost, weight,
-                           np.int64((row + pad) * stride + col + pad),
-                           np.int64(stride), offsets, lengths, cross_a, cross_b, flag, dist)
-    _raise_stopped(int(status), 'the cost-to-go field')
+    search = _FieldSearch(padded.ravel(), cost, weight, np.int64(stride), flag, dist)
+    status = _field_kernel(search, _MoveTable(offsets, lengths, cross_a, cross_b),
+                           np.int64((row + pad) * stride + col + pad))
+    raise_if_stopped(int(status), 'the cost-to-go field')
     return dist.reshape(height + 2 * pad, stride)[pad:pad + height, pad:pad + width] \
         .astype(dtype)
 
@@ -592,7 +634,7 @@ def descend(field: NDArray[np.floating], start: tuple[int, int], *,
     if not (0 <= row < height and 0 <= col < width) or not np.isfinite(field[row, col]):
         raise NoPathError(f'start {tuple(start)} is outside the grid or cannot reach the '
                           "field's goal")
-    cost, weight = _padded_cost(cell_cost, cost_weight, field.shape, 0)
+    cost, weight = padded_cost_layer(cell_cost, cost_weight, field.shape, 0)
     if weight > 0.0:
         cost = cost.reshape(field.shape)
     else:
@@ -602,7 +644,7 @@ def descend(field: NDArray[np.floating], start: tuple[int, int], *,
     status, rows, cols = _descend_kernel(field, blocked, cost, weight, np.int64(row),
                                          np.int64(col), d_rows, d_cols, lengths, crossed,
                                          bool(rasterise), flag)
-    _raise_stopped(int(status), 'the walk down the field', f'{len(rows)} cells')
+    raise_if_stopped(int(status), 'the walk down the field', f'{len(rows)} cells')
     if status == _NO_PATH:
         raise NoPathError(f'the walk from {tuple(start)} stopped at '
                           f'{(int(rows[-1]), int(cols[-1]))}: no lower neighbour')
@@ -619,10 +661,9 @@ def _warm_up_field() -> None:
     # float64 field (cost_to_go's default, not the planner's) compiles its descent on first
     # use: a second compiled walk would cost every cold start about a second.
     for connectivity in CONNECTIVITIES:
-        for dtype in (np.float32,):
-            field = cost_to_go(blocked, (3, 3), dtype=dtype, connectivity=connectivity)
-            descend(field, (0, 0), blocked=blocked, connectivity=connectivity)
-            field = cost_to_go(blocked, (3, 3), cell_cost=cost, cost_weight=1.0, dtype=dtype,
-                               connectivity=connectivity)
-            descend(field, (0, 0), blocked=blocked, cell_cost=cost, cost_weight=1.0,
-                    connectivity=connectivity)
+        field = cost_to_go(blocked, (3, 3), dtype=np.float32, connectivity=connectivity)
+        descend(field, (0, 0), blocked=blocked, connectivity=connectivity)
+        field = cost_to_go(blocked, (3, 3), cell_cost=cost, cost_weight=1.0, dtype=np.float32,
+                           connectivity=connectivity)
+        descend(field, (0, 0), blocked=blocked, cell_cost=cost, cost_weight=1.0,
+                connectivity=connectivity)

@@ -25,13 +25,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from .jit import kernel, register_warm_up
 
-# A typed constant: a bare False would be typed as a literal and compile the callee again.
-_FALSE = np.bool_(False)
+#: A typed False for the kernels' flag arguments: a bare False would be typed as a
+#: literal and compile the callee again.
+TYPED_FALSE = np.bool_(False)
 #: Smallest sample spacing of the sampled test [cells]; finer ones only cost time.
 MIN_SAMPLE_STEP = 0.01
 
-__all__ = ['MIN_SAMPLE_STEP', 'NO_CLEAR_RUN', 'clear_run', 'segment_is_clear', 'segments_clear',
-           'segments_clear_sampled', 'segments_cost', 'touched_cells']
+__all__ = ['MIN_SAMPLE_STEP', 'NO_CLEAR_RUN', 'TYPED_FALSE', 'clear_run', 'segment_is_clear',
+           'segments_clear', 'segments_clear_sampled', 'segments_cost', 'touched_cells']
 
 
 # ---------------------------------------------------------------------------
@@ -342,7 +343,7 @@ def _batch_cost(cell_cost, starts, ends, out):
     unused = np.zeros((1, 1), dtype=np.bool_)
     no_run = np.zeros((1, 1), dtype=np.uint8)
     for k in range(starts.shape[0]):
-        out[k] = segment_cost_within(cell_cost, unused, _FALSE, starts[k, 0], starts[k, 1],
+        out[k] = segment_cost_within(cell_cost, unused, TYPED_FALSE, starts[k, 0], starts[k, 1],
                                      ends[k, 0], ends[k, 1], np.inf, no_run)[0]
 
 

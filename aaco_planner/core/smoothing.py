@@ -57,7 +57,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .jit import kernel, register_warm_up
-from .line_of_sight import (_FALSE, check_sample_step, clear_run, coarse_blocker,
+from .line_of_sight import (TYPED_FALSE, check_sample_step, clear_run, coarse_blocker,
                             exact_blocker, kernel_array, blocked_square, NO_CLEAR_RUN,
                             sampled_clear, segment_cost_within, segments_clear, touches)
 
@@ -204,7 +204,7 @@ def _weight(blocked, cell_cost, runs, cost_weight, use_cost, work, r0, c0, r1, c
     if not use_cost:
         return length
     work[0] += 1
-    return length + cost_weight * segment_cost_within(cell_cost, blocked, _FALSE, r0, c0, r1,
+    return length + cost_weight * segment_cost_within(cell_cost, blocked, TYPED_FALSE, r0, c0, r1,
                                                       c1, np.inf, runs)[0]
 
 
@@ -292,7 +292,7 @@ def _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost
                 length = np.hypot(float(points[a, 0] - points[b, 0]),
                                   float(points[a, 1] - points[b, 1]))
                 work[0] += 1
-                cost = segment_cost_within(cell_cost, blocked, _FALSE, points[a, 0],
+                cost = segment_cost_within(cell_cost, blocked, TYPED_FALSE, points[a, 0],
                                            points[a, 1], points[b, 0], points[b, 1],
                                            (allowed - length) / cost_weight * (1.0 + 1e-9)
                                            + 1e-12, runs)[0]

@@ -20,7 +20,7 @@ import numpy as np
 
 from .errors import PlanningCancelledError, PlanningTimeoutError
 
-__all__ = ['StopSignal', 'GO', 'CANCELLED', 'OUT_OF_TIME', 'POLL_S']
+__all__ = ['StopSignal', 'GO', 'CANCELLED', 'OUT_OF_TIME', 'POLL_S', 'raise_if_stopped']
 
 #: Flag values.
 GO, CANCELLED, OUT_OF_TIME = 0, 1, 2
@@ -83,16 +83,6 @@ class StopSignal:
                 self.flag[0] = OUT_OF_TIME
         return int(self.flag[0])
 
-    @property
-    def cancelled(self) -> bool:
-        """Tell whether ``should_stop`` asked the plan to stop."""
-        return self.poll() == CANCELLED
-
-    @property
-    def out_of_time(self) -> bool:
-        """Tell whether the deadline has passed (and no cancellation came first)."""
-        return self.poll() == OUT_OF_TIME
-
     def check(self, stage: str) -> None:
         """
         Raise when the plan must stop now.
@@ -110,3 +100,24 @@ class StopSignal:
             raise PlanningCancelledError(f'plan cancelled during {stage}')
         if state == OUT_OF_TIME:
             raise PlanningTimeoutError(f'planning time ran out during {stage}')
+
+
+def raise_if_stopped(status: int, what: str, progress: str = '') -> None:
+    """
+    Raise the error of a kernel that the flag stopped with ``status``; nothing for GO.
+
+    ``what`` names the stage in the message, ``progress`` how far it got.
+
+    Raises
+    ------
+    PlanningCancelledError
+        For ``CANCELLED``.
+    PlanningTimeoutError
+        For ``OUT_OF_TIME``.
+
+    """
+    after = f' after {progress}' if progress else ''
+    if status == CANCELLED:
+        raise PlanningCancelledError(f'{what} cancelled{after}')
+    if status == OUT_OF_TIME:
+        raise PlanningTimeoutError(f'{what} ran out of time{after}')
