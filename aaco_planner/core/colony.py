@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -221,201 +221,286 @@ def _next_random(state):
     return float(mixed) * (1.0 / 9007199254740992.0)
 
 
-@kernel
-def _walk_ants(free, region_of, n_region, tau, tau_scale, field, width, heur_code, alpha, beta,
-               w_start, w_goal, epsilon, gamma, prune_k, start, goal, seeds, stamp,
-               stamp_base, flag, dr, dc, step, cost, cost_weight):
-    """
-    Walk every ant of one iteration; return the arrived ants' paths and the stop state.
+class _AntGrid(NamedTuple):
+    """The planning grid as the ants see it: padded, flat, with the region's index."""
 
-    With ``cost_weight`` > 0 a move of length L from cell a to cell b costs
-    ``L * (1 + cost_weight * (cost[a] + cost[b]) / 2)`` (``cost`` flat over
-    the unpadded grid), in the detour heuristic and in the ant's score, as in
-    the guide's searches; with 0 the cost array is not read.
-    """
-    stride = width + 2
-    weighted = cost_weight > 0.0
-    n_ants = seeds.size
+    #: 1 where the padded cell is free (:attr:`ColonyRegion.free`).
+    free: NDArray[np.uint8]
+    #: Compact region index of each padded cell, -1 outside (:attr:`ColonyRegion.region_of`).
+    region_of: NDArray[np.int32]
+    n_region: int
+    #: The flat cost-to-go of the detour heuristic (one element without it).
+    field: NDArray[np.float32]
+    #: Width of the unpadded grid [cells].
+    width: int
+    #: The flat cost layer (one element when ``cost_weight`` is 0).
+    cost: NDArray[np.float32]
+    cost_weight: float
+
+
+class _AntRules(NamedTuple):
+    """The transition rule's parameters (:class:`.config.PlannerConfig`'s names)."""
+
+    heuristic_code: int
+    alpha: float
+    beta: float
+    w_start: float
+    w_goal: float
+    epsilon: float
+    gamma: float
+    #: How many of the allowed moves, by pruning key, an ant chooses among.
+    prune_k: int
+
+
+class _AntWork(NamedTuple):
+    """Arrays one ant's walk writes, reused by the ants of an iteration."""
+
+    #: The walk's padded flat cells, and the move slot of each step.
+    path: NDArray[np.int32]
+    slots: NDArray[np.int8]
+    #: Flat offset of each move, and of the two side cells of the diagonals.
+    offsets8: NDArray[np.int64]
+    side_a: NDArray[np.int64]
+    side_b: NDArray[np.int64]
+    #: The allowed moves of one step: slot, pruning key, weight.
+    cand_slot: NDArray[np.int64]
+    cand_key: NDArray[np.float64]
+    cand_w: NDArray[np.float64]
+    #: The ant's random state (:func:`_next_random`).
+    random_state: NDArray[np.uint64]
+
+
+@kernel
+def _seen_tau(value, tau_scale):
+    """Return the pheromone an ant sees on a move: ``value * tau_scale``, at least the floor."""
+    t = value * tau_scale
+    if t < 1e-150:
+        t = 1e-150
+    return t
+
+
+@kernel
+def _detour_weight(step, cost_weight, cost_cur, cost_nb, d_cur, d_nb):
+    """Return the detour of a move: its cost plus the field's change, at least 0 [cells]."""
+    if cost_weight > 0.0:
+        detour = weighted_step(step, cost_weight, cost_cur, cost_nb) + d_nb - d_cur
+    else:
+        detour = step + d_nb - d_cur
+    if detour < 0.0:
+        detour = 0.0
+    return detour
+
+
+@kernel
+def _linear_weight(t, detour, beta_int):
+    """Return ``t / (1 + detour)**beta_int`` by multiplication (alpha 1, an integer beta)."""
+    x = 1.0 + detour
+    p = 1.0
+    for _ in range(beta_int):
+        p *= x
+    return t / p
+
+
+@kernel
+def _work_arrays(n_region, stride):
+    """Return the :class:`_AntWork` of an iteration on a region of ``n_region`` cells."""
     offsets8 = np.empty(8, dtype=np.int64)
     side_a = np.zeros(8, dtype=np.int64)
     side_b = np.zeros(8, dtype=np.int64)
     for m in range(8):
-        offsets8[m] = dr[m] * stride + dc[m]
+        offsets8[m] = _DR[m] * stride + _DC[m]
         if m >= 4:
-            side_a[m] = dr[m] * stride
-            side_b[m] = dc[m]
+            side_a[m] = _DR[m] * stride
+            side_b[m] = _DC[m]
+    return _AntWork(np.empty(n_region + 1, dtype=np.int32), np.empty(n_region + 1, dtype=np.int8),
+                    offsets8, side_a, side_b, np.empty(8, dtype=np.int64),
+                    np.empty(8, dtype=np.float64), np.empty(8, dtype=np.float64),
+                    np.empty(1, dtype=np.uint64))
+
+
+@kernel
+def _walk_ant(grid, rules, tau, tau_scale, start, goal, stamp, mark, flag, work):
+    """
+    Walk one ant from ``start``; return ``(steps, length, arrived)``.
+
+    Its cells and move slots are in ``work.path[:steps + 1]`` and
+    ``work.slots[:steps]``; it marks the cells it visits with ``mark`` in
+    ``stamp``.  With ``cost_weight`` > 0 a move of length L from cell a to
+    cell b costs ``L * (1 + cost_weight * (cost[a] + cost[b]) / 2)``, in the
+    detour heuristic and in the ant's score, as in the guide's searches.
+    """
+    free, region_of, field, width = grid.free, grid.region_of, grid.field, grid.width
+    cost, cost_weight = grid.cost, grid.cost_weight
+    heur_code, alpha, beta, prune_k = (rules.heuristic_code, rules.alpha, rules.beta,
+                                       rules.prune_k)
+    path, slots, offsets8, side_a, side_b = (work.path, work.slots, work.offsets8, work.side_a,
+                                             work.side_b)
+    cand_slot, cand_key, cand_w = work.cand_slot, work.cand_key, work.cand_w
+    stride = width + 2
+    weighted = cost_weight > 0.0
     sr, sc = start // stride, start % stride
     gr, gc = goal // stride, goal % stride
     beta_int = int(beta)
     linear = alpha == 1.0 and heur_code == 3 and beta == beta_int and beta_int <= 32
-    path = np.empty(n_region + 1, dtype=np.int32)
-    slots = np.empty(n_region + 1, dtype=np.int8)
-    cap = 1024
-    out_cells = np.empty(cap, dtype=np.int32)
-    out_slots = np.empty(cap, dtype=np.int8)
+    cur = start
+    r, c = sr, sc
+    d_cur = field[(r - 1) * width + (c - 1)] if heur_code == 3 else 0.0
+    c_cur = cost[(r - 1) * width + (c - 1)] if weighted else 0.0
+    stamp[region_of[cur]] = mark
+    path[0] = cur
+    n = 0
+    length = 0.0
+    while cur != goal:
+        # The allowed moves, sorted by pruning key (stable in move order).
+        base = region_of[cur] * 8
+        nc = 0
+        for m in range(8):
+            nb = cur + offsets8[m]
+            if free[nb] == 0:
+                continue
+            if m >= 4 and (free[cur + side_a[m]] == 0 or free[cur + side_b[m]] == 0):
+                continue
+            rg = region_of[nb]
+            if rg < 0 or stamp[rg] == mark:
+                continue
+            nr = r + _DR[m]
+            ncol = c + _DC[m]
+            if heur_code == 3:
+                d_nb = field[(nr - 1) * width + (ncol - 1)]
+                if not d_nb < np.inf:
+                    continue
+                c_nb = cost[(nr - 1) * width + (ncol - 1)] if weighted else 0.0
+                key = _detour_weight(_STEP[m], cost_weight, c_cur, c_nb, d_cur, d_nb)
+                value = key
+            else:
+                key = math.hypot(nr - gr, ncol - gc)
+                value = beta * _node_log_eta(heur_code, nr, ncol, sr, sc, gr, gc,
+                                             rules.w_start, rules.w_goal, rules.epsilon,
+                                             rules.gamma)
+            j = nc
+            while j > 0 and cand_key[j - 1] > key:
+                cand_slot[j] = cand_slot[j - 1]
+                cand_key[j] = cand_key[j - 1]
+                cand_w[j] = cand_w[j - 1]
+                j -= 1
+            cand_slot[j] = m
+            cand_key[j] = key
+            cand_w[j] = value
+            nc += 1
+        if nc == 0:
+            return n, length, False
+        # The first K by key, weighed tau**alpha * eta**beta.
+        k = nc if nc < prune_k else prune_k
+        total = 0.0
+        if linear:
+            for j in range(k):
+                cand_w[j] = _linear_weight(_seen_tau(tau[base + cand_slot[j]], tau_scale),
+                                           cand_w[j], beta_int)
+                total += cand_w[j]
+        if not (total > 0.0 and total < np.inf):
+            # Log space: any alpha and beta without overflow or underflow.
+            top = -np.inf
+            for j in range(k):
+                t = _seen_tau(tau[base + cand_slot[j]], tau_scale)
+                le = -beta * math.log1p(cand_key[j]) if heur_code == 3 else cand_w[j]
+                cand_w[j] = alpha * math.log(t) + le
+                if cand_w[j] > top:
+                    top = cand_w[j]
+            total = 0.0
+            for j in range(k):
+                cand_w[j] = math.exp(cand_w[j] - top)
+                total += cand_w[j]
+        # Roulette-wheel choice, then the move.
+        u = _next_random(work.random_state) * total
+        pick = k - 1
+        acc = 0.0
+        for j in range(k):
+            acc += cand_w[j]
+            if u < acc:
+                pick = j
+                break
+        m = cand_slot[pick]
+        slots[n] = m
+        cur = cur + offsets8[m]
+        r += _DR[m]
+        c += _DC[m]
+        if heur_code == 3:
+            d_cur = field[(r - 1) * width + (c - 1)]
+        if weighted:
+            c_nb = cost[(r - 1) * width + (c - 1)]
+            length += weighted_step(_STEP[m], cost_weight, c_cur, c_nb)
+            c_cur = c_nb
+        else:
+            length += _STEP[m]
+        n += 1
+        path[n] = cur
+        stamp[region_of[cur]] = mark
+        if not n & 1023 and flag[0] != 0:
+            return n, length, False
+    return n, length, True
+
+
+@kernel
+def _append_path(out_cells, out_slots, used, path, slots, n):
+    """Append a walk of ``n`` steps at ``used``; return the arrays (grown if need be)."""
+    need = used + n + 1
+    if need > out_cells.size:
+        cap = out_cells.size
+        while cap < need:
+            cap *= 2
+        grown = np.empty(cap, dtype=np.int32)
+        grown_s = np.empty(cap, dtype=np.int8)
+        for k in range(used):
+            grown[k] = out_cells[k]
+            grown_s[k] = out_slots[k]
+        out_cells = grown
+        out_slots = grown_s
+    for s in range(n + 1):
+        out_cells[used + s] = path[s]
+        out_slots[used + s] = slots[s] if s < n else -1
+    return out_cells, out_slots
+
+
+@kernel
+def _walk_ants(grid, rules, tau, tau_scale, start, goal, seeds, stamp, stamp_base, flag):
+    """
+    Walk every ant of one iteration (:func:`_walk_ant`); return the arrived ants' paths.
+
+    Returns ``(cells, slots, offsets, lengths, walked, status)``: ant k's
+    cells are ``cells[offsets[k]:offsets[k + 1]]``, the slot of each step
+    beside them (-1 at the end); ``walked`` ants walked before ``flag``
+    (``status``) stopped them.
+    """
+    n_ants = seeds.size
+    work = _work_arrays(grid.n_region, grid.width + 2)
+    out_cells = np.empty(1024, dtype=np.int32)
+    out_slots = np.empty(1024, dtype=np.int8)
     out_offsets = np.zeros(n_ants + 1, dtype=np.int64)
     out_lengths = np.empty(n_ants, dtype=np.float64)
-    out_ant = np.empty(n_ants, dtype=np.int64)
-    cand_slot = np.empty(8, dtype=np.int64)
-    cand_key = np.empty(8, dtype=np.float64)
-    cand_w = np.empty(8, dtype=np.float64)
-    state = np.empty(1, dtype=np.uint64)
     n_out = 0
     used = 0
     walked = 0
     status = 0
-    steps_total = 0
     for a in range(n_ants):
         if flag[0] != 0:
             status = flag[0]
             break
         walked += 1
-        state[0] = seeds[a]
-        mark = stamp_base + a
-        cur = start
-        r, c = sr, sc
-        d_cur = 0.0
-        if heur_code == 3:
-            d_cur = field[(r - 1) * width + (c - 1)]
-        c_cur = 0.0
-        if weighted:
-            c_cur = cost[(r - 1) * width + (c - 1)]
-        stamp[region_of[cur]] = mark
-        path[0] = cur
-        n = 0
-        length = 0.0
-        arrived = False
-        while True:
-            if cur == goal:
-                arrived = True
-                break
-            base = region_of[cur] * 8
-            nc = 0
-            for m in range(8):
-                nb = cur + offsets8[m]
-                if free[nb] == 0:
-                    continue
-                if m >= 4 and (free[cur + side_a[m]] == 0 or free[cur + side_b[m]] == 0):
-                    continue
-                rg = region_of[nb]
-                if rg < 0 or stamp[rg] == mark:
-                    continue
-                nr = r + dr[m]
-                ncol = c + dc[m]
-                if heur_code == 3:
-                    d_nb = field[(nr - 1) * width + (ncol - 1)]
-                    if not d_nb < np.inf:
-                        continue
-                    if weighted:
-                        c_nb = cost[(nr - 1) * width + (ncol - 1)]
-                        detour = weighted_step(step[m], cost_weight, c_cur, c_nb) + d_nb - d_cur
-                    else:
-                        detour = step[m] + d_nb - d_cur
-                    if detour < 0.0:
-                        detour = 0.0
-                    key = detour
-                    value = detour
-                else:
-                    key = math.hypot(nr - gr, ncol - gc)
-                    value = beta * _node_log_eta(heur_code, nr, ncol, sr, sc, gr, gc,
-                                                 w_start, w_goal, epsilon, gamma)
-                # Insertion by pruning key (stable in move order), so the first K are kept.
-                j = nc
-                while j > 0 and cand_key[j - 1] > key:
-                    cand_slot[j] = cand_slot[j - 1]
-                    cand_key[j] = cand_key[j - 1]
-                    cand_w[j] = cand_w[j - 1]
-                    j -= 1
-                cand_slot[j] = m
-                cand_key[j] = key
-                cand_w[j] = value
-                nc += 1
-            if nc == 0:
-                break
-            k = nc if nc < prune_k else prune_k
-            total = 0.0
-            if linear:
-                # alpha 1 and an integer beta: tau / (1 + detour)**beta by multiplication.
-                for j in range(k):
-                    t = tau[base + cand_slot[j]] * tau_scale
-                    if t < 1e-150:
-                        t = 1e-150
-                    x = 1.0 + cand_w[j]
-                    p = 1.0
-                    for _ in range(beta_int):
-                        p *= x
-                    cand_w[j] = t / p
-                    total += cand_w[j]
-            if not (total > 0.0 and total < np.inf):
-                # Log space: any alpha and beta without overflow or underflow.
-                top = -np.inf
-                for j in range(k):
-                    t = tau[base + cand_slot[j]] * tau_scale
-                    if t < 1e-150:
-                        t = 1e-150
-                    if heur_code == 3:
-                        le = -beta * math.log1p(cand_key[j])
-                    else:
-                        le = cand_w[j]
-                    cand_w[j] = alpha * math.log(t) + le
-                    if cand_w[j] > top:
-                        top = cand_w[j]
-                total = 0.0
-                for j in range(k):
-                    cand_w[j] = math.exp(cand_w[j] - top)
-                    total += cand_w[j]
-            u = _next_random(state) * total
-            pick = k - 1
-            acc = 0.0
-            for j in range(k):
-                acc += cand_w[j]
-                if u < acc:
-                    pick = j
-                    break
-            m = cand_slot[pick]
-            slots[n] = m
-            cur = cur + offsets8[m]
-            r += dr[m]
-            c += dc[m]
-            if heur_code == 3:
-                d_cur = field[(r - 1) * width + (c - 1)]
-            if weighted:
-                c_nb = cost[(r - 1) * width + (c - 1)]
-                length += weighted_step(step[m], cost_weight, c_cur, c_nb)
-                c_cur = c_nb
-            else:
-                length += step[m]
-            n += 1
-            path[n] = cur
-            stamp[region_of[cur]] = mark
-            if not n & 1023 and flag[0] != 0:
-                break
-        steps_total += n
+        work.random_state[0] = seeds[a]
+        n, length, arrived = _walk_ant(grid, rules, tau, tau_scale, start, goal, stamp,
+                                       stamp_base + a, flag, work)
         if arrived:
-            need = used + n + 1
-            if need > cap:
-                while cap < need:
-                    cap *= 2
-                grown = np.empty(cap, dtype=np.int32)
-                grown_s = np.empty(cap, dtype=np.int8)
-                for k in range(used):
-                    grown[k] = out_cells[k]
-                    grown_s[k] = out_slots[k]
-                out_cells = grown
-                out_slots = grown_s
-            for s in range(n + 1):
-                out_cells[used + s] = path[s]
-                out_slots[used + s] = slots[s] if s < n else -1
+            out_cells, out_slots = _append_path(out_cells, out_slots, used, work.path,
+                                                work.slots, n)
             used += n + 1
             out_lengths[n_out] = length
-            out_ant[n_out] = a
             n_out += 1
             out_offsets[n_out] = used
         if flag[0] != 0:
             status = flag[0]
             break
-    return (out_cells[:used], out_slots[:used], out_offsets[:n_out + 1],
-            out_lengths[:n_out], out_ant[:n_out], walked, status, steps_total)
+    return (out_cells[:used], out_slots[:used], out_offsets[:n_out + 1], out_lengths[:n_out],
+            walked, status)
 
 
 @kernel
@@ -612,7 +697,6 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
                               pheromone_map=pheromone_map, scratch=scratch, cost_run=cost_run,
                               costly_cells=costly_cells)
     blocked = np.asarray(blocked, dtype=bool)
-    height, width = blocked.shape
     heuristic = HEURISTIC_REGISTRY[config.heuristic]
     if heuristic.needs_field and field is None:
         raise ValueError(f'heuristic {config.heuristic!r} needs the cost-to-go field')
@@ -621,71 +705,29 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     s_flat, g_flat = region.flat(start), region.flat(goal)
     if region.region_of[s_flat] < 0 or region.region_of[g_flat] < 0:
         raise ValueError(f'start {start} and goal {goal} must lie in the colony region')
-    n_region = len(region.cells)
-    field_flat = (np.ascontiguousarray(field, dtype=np.float32).reshape(-1)
-                  if field is not None else np.zeros(1, dtype=np.float32))
-    cost_weight = float(config.cost_weight) if cell_cost is not None else 0.0
-    if cost_weight > 0.0:
-        cost_flat = kernel_array(cell_cost, np.float32).reshape(-1)
-        if cost_flat.size != height * width:
-            raise ValueError(f'cell_cost has {cost_flat.size} cells, the grid {height * width}')
-    else:
-        cost_flat = np.zeros(1, dtype=np.float32)
+    grid = _ant_grid(region, field, cell_cost, float(config.cost_weight))
+    if grid.cost_weight == 0.0:
         cell_cost = None
-    turn_cells = float(config.turn_weight) / float(resolution_m)
-    warm = initial_tau is not None and initial_tau.shape == (n_region * 8,)
-    if warm:
-        # The cached pattern on the A* seeding's scale: tau_base where the last colony left
-        # nothing, tau_astar on its strongest moves.
-        top = float(initial_tau.max())
-        spread = (config.tau_astar - config.tau_base) / top if top > 0 else 0.0
-        tau = (np.float32(config.tau_base) + initial_tau * np.float32(spread)).astype(
-            np.float32)
-    elif scratch is not None:
-        tau = scratch.array('tau', n_region * 8, np.float32, config.tau_base)
-    else:
-        tau = np.full(n_region * 8, config.tau_base, dtype=np.float32)
-    # The value every move keeps until a deposit or the seeding reaches its cell.
-    untouched = np.float32(config.tau_base)
-    touched = np.zeros(n_region, dtype=np.uint8)
-    if warm:
-        touched[np.flatnonzero(initial_tau) // 8] = 1
-    scale = 1.0
-    if config.astar_init and guide_cells is not None and len(guide_cells) > 1:
-        flat = _flat_path(region, guide_cells)
-        if flat is not None and np.all(region.region_of[flat] >= 0):
-            _seed_path(tau, touched, region.region_of, flat,
-                       _cells_to_moves(flat, width, _DR, _DC), np.float32(config.tau_astar),
-                       warm)
-    prune_k = config.pruning_k if config.pruning_k < 8 else 8
-    stamp = (scratch.array('stamp', n_region, np.int32, -1) if scratch is not None
-             else np.full(n_region, -1, dtype=np.int32))
-    stamp_base = 0
-    score_smoothed = config.deposit_length == 'smoothed' and config.smoothing != 'none'
-    score_cache: dict[bytes, float] = {}
-    best_cells = None
-    best_flat = best_slots = None
-    best_length = math.inf
-    best_iteration = 0
-    candidates: dict[bytes, tuple[float, int, NDArray[np.intp]]] = {}
+    rules = _AntRules(heuristic.code, float(config.alpha), float(config.beta),
+                      float(config.w_start), float(config.w_goal),
+                      float(config.heuristic_epsilon), float(config.gamma),
+                      config.pruning_k if config.pruning_k < 8 else 8)
+    pheromone = _Pheromone.start(config, region, initial_tau, scratch, guide_cells)
+    scorer = _Scorer(blocked, region, config, cell_cost, grid.cost_weight,
+                     float(config.turn_weight) / float(resolution_m), cost_run, costly_cells)
+    best = _BestPaths(region, per_iteration)
+    marks = _AntMarks(grid.n_region, scratch)
     history = []
     ants_total = ants_arrived = 0
-    stagnant = 0
     timed_out = False
     stop_reason = f'reached max_iterations = {config.max_iterations}'
     iteration = 0
     for iteration in range(1, config.max_iterations + 1):
-        if stamp_base > 2**31 - 2 * config.ant_count - 2:
-            stamp.fill(-1)
-            stamp_base = 0
+        stamp_base = marks.next_base(config.ant_count)
         seeds = rng.integers(1, 2**63 - 1, size=config.ant_count, dtype=np.int64)
-        cells, slots, offsets, lengths, _, walked, status, _ = _walk_ants(
-            region.free, region.region_of, n_region, tau, scale, field_flat, width, heuristic.code,
-            float(config.alpha), float(config.beta), float(config.w_start),
-            float(config.w_goal), float(config.heuristic_epsilon), float(config.gamma),
-            prune_k, s_flat, g_flat, seeds.view(np.uint64), stamp, stamp_base, stop.flag,
-            _DR, _DC, _STEP, cost_flat, cost_weight)
-        stamp_base += config.ant_count
+        cells, slots, offsets, lengths, walked, status = _walk_ants(
+            grid, rules, pheromone.tau, pheromone.scale, s_flat, g_flat, seeds.view(np.uint64),
+            marks.stamp, stamp_base, stop.flag)
         if status == CANCELLED:
             raise PlanningCancelledError(f'colony cancelled in iteration {iteration}')
         ants_total += int(walked)
@@ -693,59 +735,24 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         ants_arrived += arrived
         if status == OUT_OF_TIME and not arrived:
             timed_out = True
-            history.append(best_length)
+            history.append(best.length)
             break
-        scores = lengths
         paths = [cells[offsets[k]:offsets[k + 1]] for k in range(arrived)]
-        if score_smoothed and arrived:
-            scores = _smoothed_scores(blocked, region, paths, config, score_cache, cell_cost,
-                                      cost_weight, turn_cells, cost_run, costly_cells)
-        # Evaporation: one factor; the stored values are rescaled only when it gets tiny.
-        if config.rho >= 1.0:
-            tau.fill(0.0)
-            untouched = np.float32(0.0)
-            scale = 1.0
-        else:
-            scale *= 1.0 - config.rho
-            if scale < _RESCALE_BELOW:
-                tau *= np.float32(scale)
-                untouched = np.float32(untouched * np.float32(scale))
-                scale = 1.0
+        scores = scorer.scores(paths, lengths) if arrived else lengths
+        pheromone.evaporate(config.rho)
         if arrived:
-            _deposit(tau, touched, region.region_of, cells, slots, offsets, np.arange(arrived),
-                     (config.q / np.maximum(scores, 1e-12)) / scale)
-            it_best = int(np.argmin(scores))
-            it_score = float(scores[it_best])
-            it_flat = paths[it_best]
-            key = it_flat.tobytes()
-            if key not in candidates:
-                candidates[key] = (it_score, iteration, region.to_cells(it_flat))
-            if per_iteration > 1:
-                # More of this iteration's best paths, for the final smoothed comparison.
-                for k in np.argsort(scores, kind='stable')[1:per_iteration]:
-                    extra = paths[int(k)].tobytes()
-                    if extra not in candidates:
-                        candidates[extra] = (float(scores[k]), iteration,
-                                             region.to_cells(paths[int(k)]))
-            if it_score < best_length - _IMPROVEMENT_EPS:
-                best_length, best_iteration = it_score, iteration
-                best_flat = it_flat
-                best_slots = slots[offsets[it_best]:offsets[it_best + 1]]
-                best_cells = candidates[key][2]
-                stagnant = 0
-            else:
-                stagnant += 1
-        else:
-            stagnant += 1
-        if config.elite_weight > 0.0 and best_flat is not None:
-            _deposit(tau, touched, region.region_of, best_flat, best_slots,
-                     np.array([0, len(best_flat)]), np.zeros(1, dtype=np.int64),
-                     np.array([config.elite_weight * config.q / best_length / scale]))
-        history.append(best_length)
+            pheromone.deposit(region, cells, slots, offsets, np.arange(arrived),
+                              config.q / np.maximum(scores, 1e-12))
+        best.take(iteration, paths, slots, offsets, scores)
+        if config.elite_weight > 0.0 and best.flat is not None:
+            pheromone.deposit(region, best.flat, best.slots, np.array([0, len(best.flat)]),
+                              np.zeros(1, dtype=np.int64),
+                              np.array([config.elite_weight * config.q / best.length]))
+        history.append(best.length)
         if status == OUT_OF_TIME:
             timed_out = True
             break
-        if config.stagnation_limit and stagnant >= config.stagnation_limit:
+        if config.stagnation_limit and best.stagnant >= config.stagnation_limit:
             stop_reason = (f'best length unchanged for stagnation_limit = '
                            f'{config.stagnation_limit} iterations')
             break
@@ -760,19 +767,193 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     if ants_arrived == 0:
         stop_reason = (f'no ant reached the goal ({ants_total} ants in {iteration} '
                        f'iterations); {stop_reason}')
-    kept = sorted(candidates.values(), key=lambda item: (item[0], item[1]))[:max_candidates]
-    pheromone = None
-    if pheromone_map:
-        pheromone = np.zeros((height + 2) * (width + 2), dtype=np.float32)
-        _pheromone_map(tau, touched, float(untouched), region.cells, scale, pheromone)
-        pheromone = pheromone.reshape(height + 2, width + 2)[1:-1, 1:-1]
-    final_tau = None
-    if keep_tau:
-        # A copy when tau is the scratch's: the next run overwrites it.
-        final_tau = tau * np.float32(scale) if scale != 1.0 or scratch is not None else tau
-    return ColonyOutcome(best_cells, best_length, best_iteration, kept,
-                         np.asarray(history, dtype=np.float64), ants_total, ants_arrived,
-                         iteration, timed_out, stop_reason, pheromone, final_tau, warm)
+    return ColonyOutcome(best.cells, best.length, best.iteration,
+                         best.kept(max_candidates), np.asarray(history, dtype=np.float64),
+                         ants_total, ants_arrived, iteration, timed_out, stop_reason,
+                         pheromone.cell_map(region) if pheromone_map else None,
+                         pheromone.final(scratch) if keep_tau else None, pheromone.warm)
+
+
+def _ant_grid(region: ColonyRegion, field: NDArray[np.floating] | None,
+              cell_cost: NDArray[np.floating] | None, cost_weight: float) -> _AntGrid:
+    """Return the region, the field and the cost layer as the walk kernel reads them."""
+    height, width = region.shape
+    field_flat = (np.ascontiguousarray(field, dtype=np.float32).reshape(-1)
+                  if field is not None else np.zeros(1, dtype=np.float32))
+    if cell_cost is not None and cost_weight > 0.0:
+        cost_flat = kernel_array(cell_cost, np.float32).reshape(-1)
+        if cost_flat.size != height * width:
+            raise ValueError(f'cell_cost has {cost_flat.size} cells, the grid {height * width}')
+    else:
+        cost_flat = np.zeros(1, dtype=np.float32)
+        cost_weight = 0.0
+    return _AntGrid(region.free, region.region_of, len(region.cells), field_flat, width,
+                    cost_flat, cost_weight)
+
+
+@dataclass
+class _Pheromone:
+    """
+    The pheromone of the region's moves, evaporated lazily.
+
+    The true value of a move is ``tau * scale``; ``untouched`` is the stored
+    value of every move no deposit or seeding reached (those of the cells
+    ``touched`` is 0 for).
+    """
+
+    tau: NDArray[np.float32]
+    touched: NDArray[np.uint8]
+    untouched: np.float32
+    warm: bool
+    scale: float = 1.0
+
+    @classmethod
+    def start(cls, config: PlannerConfig, region: ColonyRegion,
+              initial_tau: NDArray[np.float32] | None, scratch: Scratch | None,
+              guide_cells: NDArray[np.intp] | None) -> _Pheromone:
+        """Return the starting pheromone: ``tau_base``, a warm start's, the guide's seeding."""
+        n_region = len(region.cells)
+        warm = initial_tau is not None and initial_tau.shape == (n_region * 8,)
+        if warm:
+            # The cached pattern on the A* seeding's scale: tau_base where the last colony
+            # left nothing, tau_astar on its strongest moves.
+            top = float(initial_tau.max())
+            spread = (config.tau_astar - config.tau_base) / top if top > 0 else 0.0
+            tau = (np.float32(config.tau_base) + initial_tau * np.float32(spread)).astype(
+                np.float32)
+        elif scratch is not None:
+            tau = scratch.array('tau', n_region * 8, np.float32, config.tau_base)
+        else:
+            tau = np.full(n_region * 8, config.tau_base, dtype=np.float32)
+        touched = np.zeros(n_region, dtype=np.uint8)
+        if warm:
+            touched[np.flatnonzero(initial_tau) // 8] = 1
+        if config.astar_init and guide_cells is not None and len(guide_cells) > 1:
+            flat = _flat_path(region, guide_cells)
+            if flat is not None and np.all(region.region_of[flat] >= 0):
+                _seed_path(tau, touched, region.region_of, flat,
+                           _cells_to_moves(flat, region.shape[1], _DR, _DC),
+                           np.float32(config.tau_astar), warm)
+        return cls(tau, touched, np.float32(config.tau_base), warm)
+
+    def evaporate(self, rho: float) -> None:
+        """Evaporate by ``rho``: one factor; the stored values are rescaled only when tiny."""
+        if rho >= 1.0:
+            self.tau.fill(0.0)
+            self.untouched = np.float32(0.0)
+            self.scale = 1.0
+        else:
+            self.scale *= 1.0 - rho
+            if self.scale < _RESCALE_BELOW:
+                self.tau *= np.float32(self.scale)
+                self.untouched = np.float32(self.untouched * np.float32(self.scale))
+                self.scale = 1.0
+
+    def deposit(self, region: ColonyRegion, cells, slots, offsets, which,
+                amounts: NDArray[np.float64]) -> None:
+        """Add ``amounts`` (true values) on the moves of the paths ``which``."""
+        _deposit(self.tau, self.touched, region.region_of, cells, slots, offsets, which,
+                 amounts / self.scale)
+
+    def cell_map(self, region: ColonyRegion) -> NDArray[np.float32]:
+        """Return the largest outgoing pheromone of each cell, shape (H, W) (0 outside)."""
+        height, width = region.shape
+        out = np.zeros((height + 2) * (width + 2), dtype=np.float32)
+        _pheromone_map(self.tau, self.touched, float(self.untouched), region.cells, self.scale,
+                       out)
+        return out.reshape(height + 2, width + 2)[1:-1, 1:-1]
+
+    def final(self, scratch: Scratch | None) -> NDArray[np.float32]:
+        """Return the true pheromone; a copy when ``tau`` is the scratch's (reused next run)."""
+        if self.scale != 1.0 or scratch is not None:
+            return self.tau * np.float32(self.scale)
+        return self.tau
+
+
+class _AntMarks:
+    """The ``stamp`` array: ant ``a`` of an iteration marks its cells ``base + a``."""
+
+    def __init__(self, n_region: int, scratch: Scratch | None) -> None:
+        self.stamp = (scratch.array('stamp', n_region, np.int32, -1) if scratch is not None
+                      else np.full(n_region, -1, dtype=np.int32))
+        self._base = 0
+
+    def next_base(self, ant_count: int) -> int:
+        """Return the base of the next iteration's marks (all cleared before int32 wraps)."""
+        if self._base > 2**31 - 2 * ant_count - 2:
+            self.stamp.fill(-1)
+            self._base = 0
+        base = self._base
+        self._base += ant_count
+        return base
+
+
+class _Scorer:
+    """Ants' scores: their raw lengths, or with ``deposit_length='smoothed'`` the smoothed."""
+
+    def __init__(self, blocked, region, config, cell_cost, cost_weight, turn_cells, cost_run,
+                 costly_cells) -> None:
+        self.smoothed = config.deposit_length == 'smoothed' and config.smoothing != 'none'
+        self._arguments = (blocked, region, config)
+        self._options = dict(cell_cost=cell_cost, cost_weight=cost_weight,
+                             turn_weight_cells=turn_cells, cost_run=cost_run,
+                             costly_cells=costly_cells)
+        self._cache: dict[bytes, float] = {}
+
+    def scores(self, paths: list[NDArray[np.int32]],
+               lengths: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Return the scores of the arrived ants' ``paths`` of raw ``lengths``."""
+        if not self.smoothed:
+            return lengths
+        blocked, region, config = self._arguments
+        return _smoothed_scores(blocked, region, paths, config, self._cache, **self._options)
+
+
+class _BestPaths:
+    """The best path so far, the stagnation count and the candidates for the smoothing."""
+
+    def __init__(self, region: ColonyRegion, per_iteration: int) -> None:
+        self._region = region
+        self._per_iteration = per_iteration
+        self.cells: NDArray[np.intp] | None = None
+        self.flat = self.slots = None
+        self.length = math.inf
+        self.iteration = 0
+        self.stagnant = 0
+        self._candidates: dict[bytes, tuple[float, int, NDArray[np.intp]]] = {}
+
+    def _keep(self, path, score: float, iteration: int) -> bytes:
+        key = path.tobytes()
+        if key not in self._candidates:
+            self._candidates[key] = (score, iteration, self._region.to_cells(path))
+        return key
+
+    def take(self, iteration: int, paths: list, slots, offsets,
+             scores: NDArray[np.float64]) -> None:
+        """Take an iteration's arrived paths: keep its best ones, and the best so far."""
+        if not paths:
+            self.stagnant += 1
+            return
+        it_best = int(np.argmin(scores))
+        it_score = float(scores[it_best])
+        key = self._keep(paths[it_best], it_score, iteration)
+        if self._per_iteration > 1:
+            # More of this iteration's best paths, for the final smoothed comparison.
+            for k in np.argsort(scores, kind='stable')[1:self._per_iteration]:
+                self._keep(paths[int(k)], float(scores[k]), iteration)
+        if it_score < self.length - _IMPROVEMENT_EPS:
+            self.length, self.iteration = it_score, iteration
+            self.flat = paths[it_best]
+            self.slots = slots[offsets[it_best]:offsets[it_best + 1]]
+            self.cells = self._candidates[key][2]
+            self.stagnant = 0
+        else:
+            self.stagnant += 1
+
+    def kept(self, max_candidates: int) -> list:
+        """Return the best ``max_candidates`` candidates as ``(score, iteration, cells)``."""
+        return sorted(self._candidates.values(),
+                      key=lambda item: (item[0], item[1]))[:max_candidates]
 
 
 def _flat_path(region: ColonyRegion, cells: NDArray[np.intp]) -> NDArray[np.int64] | None:
