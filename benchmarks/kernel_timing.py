@@ -15,8 +15,8 @@ planned ``--repeats`` times after a warm-up plan; the median is reported::
 ``--compare`` runs this script in this checkout and in ``OTHER`` (another
 worktree, say of the commit before a change) in turn, ``--rounds`` times, each
 in a fresh process, and prints per pair the median over rounds of each side and
-their ratio (this / other).  Alternating spreads a busy machine's noise over
-both sides.
+their ratio (this / other), for the wall clock and the process's CPU time.
+Alternating spreads a busy machine's noise over both sides.
 """
 
 from __future__ import annotations
@@ -52,8 +52,13 @@ def _pairs() -> list[tuple[str, tuple[int, int], tuple[int, int]]]:
     return [(tag, start, goal) for tag, (start, goal) in pairs.items()]
 
 
-def measure(repeats: int) -> dict[str, dict[str, float]]:
-    """Return ``{profile: {pair: median plan seconds}}`` for this checkout."""
+def measure(repeats: int) -> dict[str, dict[str, dict[str, float]]]:
+    """
+    Return ``{clock: {profile: {pair: median plan seconds}}}`` for this checkout.
+
+    The clocks are ``wall`` (``time.perf_counter``) and ``cpu``
+    (``time.process_time``, which a machine busy with other work disturbs less).
+    """
     from aaco_planner.core import jit, Planner, PlannerConfig
     from aaco_planner.core.inflation import planning_grid
     from aaco_planner.core.maps import load_map_server_yaml
@@ -61,19 +66,21 @@ def measure(repeats: int) -> dict[str, dict[str, float]]:
 
     jit.warm_up()
     raw = load_map_server_yaml(REPO / 'aaco_planner' / 'maps' / 'warehouse.yaml').to_grid()
-    medians: dict[str, dict[str, float]] = {}
+    medians: dict[str, dict[str, dict[str, float]]] = {'wall': {}, 'cpu': {}}
     for profile, (_, (inflation_m, scaling), overrides) in PROFILES.items():
         planner = Planner(planning_grid(raw, ROBOT_RADIUS_M, inflation_m, scaling))
         config = PlannerConfig.preset('default', seed=0, **overrides)
-        medians[profile] = {}
+        medians['wall'][profile], medians['cpu'][profile] = {}, {}
         for tag, start, goal in _pairs():
             planner.plan(start, goal, config)  # the first plan of a pair fills caches
-            times = []
+            wall, cpu = [], []
             for _ in range(repeats):
-                begun = time.perf_counter()
+                wall_begun, cpu_begun = time.perf_counter(), time.process_time()
                 planner.plan(start, goal, config)
-                times.append(time.perf_counter() - begun)
-            medians[profile][tag] = statistics.median(times)
+                wall.append(time.perf_counter() - wall_begun)
+                cpu.append(time.process_time() - cpu_begun)
+            medians['wall'][profile][tag] = statistics.median(wall)
+            medians['cpu'][profile][tag] = statistics.median(cpu)
     return medians
 
 
@@ -95,16 +102,19 @@ def compare(other: Path, rounds: int, repeats: int) -> None:
                                                                        (REPO, here)):
             side[1].append(_run_in(side[0], repeats))
         print(f'round {round_index + 1}/{rounds} done', file=sys.stderr, flush=True)
-    print(f'{"profile":<11} {"pair":<4} {"this ms":>8} {"other ms":>8} {"ratio":>6}')
-    ratios = []
-    for profile in here[0]:
-        for tag in here[0][profile]:
-            mine = statistics.median(r[profile][tag] for r in here) * 1e3
-            theirs = statistics.median(r[profile][tag] for r in there) * 1e3
-            ratios.append(mine / theirs)
-            print(f'{profile:<11} {tag:<4} {mine:8.1f} {theirs:8.1f} {mine / theirs:6.3f}')
-    print(f'median ratio {statistics.median(ratios):.3f} over {len(ratios)} pairs, '
-          f'{rounds} rounds of {repeats} plans')
+    for clock in ('cpu', 'wall'):
+        print(f'{clock} time: {"profile":<11} {"pair":<4} {"this ms":>8} {"other ms":>8} '
+              f'{"ratio":>6}')
+        ratios = []
+        for profile in here[0][clock]:
+            for tag in here[0][clock][profile]:
+                mine = statistics.median(r[clock][profile][tag] for r in here) * 1e3
+                theirs = statistics.median(r[clock][profile][tag] for r in there) * 1e3
+                ratios.append(mine / theirs)
+                print(f'{clock} time: {profile:<11} {tag:<4} {mine:8.1f} {theirs:8.1f} '
+                      f'{mine / theirs:6.3f}')
+        print(f'{clock} time: median ratio {statistics.median(ratios):.3f} over '
+              f'{len(ratios)} pairs, {rounds} rounds of {repeats} plans')
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -123,9 +133,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(medians))
         return 0
-    for profile, by_pair in medians.items():
+    for profile, by_pair in medians['wall'].items():
         for tag, seconds in by_pair.items():
-            print(f'{profile:<11} {tag:<4} {seconds * 1e3:8.1f} ms')
+            print(f'{profile:<11} {tag:<4} {seconds * 1e3:8.1f} ms wall '
+                  f'{medians["cpu"][profile][tag] * 1e3:8.1f} ms cpu')
     return 0
 
 
