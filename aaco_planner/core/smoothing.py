@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -391,43 +391,51 @@ def _heap_sift_down(keys, ids, start, size):
             return
 
 
+class _SmoothingMaps(NamedTuple):
+    """The maps and switches every segment test of one smoothing call reads."""
+
+    blocked: NDArray[np.bool_]
+    #: Sampled visibility (mode 'sampled') instead of the exact supercover.
+    sampled: bool
+    step_cells: float
+    #: The cost layer and its clear runs (:func:`.line_of_sight.clear_run`).
+    cell_cost: NDArray[np.float32]
+    runs: NDArray[np.uint8]
+    cost_weight: float
+    use_cost: bool
+    #: Blocked or costly cells: the map of the segments that must be cost-free.
+    free: NDArray[np.bool_]
+    #: Memos of the segment tests on ``blocked`` and on ``free``.
+    memo: NDArray[np.int64]
+    memo_free: NDArray[np.int64]
+    free_span: float
+    #: One counter: segment tests so far.
+    work: NDArray[np.int64]
+    stop_flag: NDArray[np.int8]
+
+
+class _Programme(NamedTuple):
+    """The optimal programme of all paths: best weights, parent links, witnesses."""
+
+    best: NDArray[np.float64]
+    parent: NDArray[np.int64]
+    witness: NDArray[np.int64]
+
+
+class _OptimalScratch(NamedTuple):
+    """Arrays of one path's optimal programme: the heap, the witnesses, the boxes."""
+
+    heap_keys: NDArray[np.float64]
+    heap_ids: NDArray[np.int64]
+    witness: NDArray[np.int64]
+    boxes: NDArray[np.int64]
+    costly_before: NDArray[np.int64]
+
+
 @kernel
-def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost, points, lo, hi,
-             memo, work, work_cap, stop_flag, keep, best_all, parent_all, donor_lo, shared,
-             witness_all, twin_hi, shared_last, heap_keys, heap_ids, witness, boxes, free,
-             memo_free, costly_before, free_span):
-    """
-    Lightest chain of mutually visible points of ``points[lo:hi]`` into ``keep``.
-
-    Return _DONE, _CAPPED (``keep`` untouched) or _STOPPED (the best chain to
-    the last finished point, then the raw rest).  The programme up to point
-    ``j`` depends only on points ``0..j``: the first ``shared`` points, equal
-    to those of a path already done at ``donor_lo``, take its results.  The
-    results stay in ``best_all[lo:hi]`` and ``parent_all[lo:hi]``, the
-    witnesses in ``witness_all[lo:hi]``.  Witnesses are squares of kind 1
-    (blocked cells), good for any segment, or 2 (blocked or costly cells), good
-    for the segments that must be cost-free: the shared first points and the
-    ``shared_last`` last points (equal to those ending at ``twin_hi``) start
-    with their twins'.
-
-    With costs, a segment longer than ``free_span`` cells between two
-    cost-free points must be cost-free too (:func:`_must_be_free`): it is
-    tested on ``free`` (blocked or costly cells, memo ``memo_free``) and
-    weighs its length.  Other segments are weighed.  ``costly_before[k]``
-    counts the points with cost before point k.
-    """
-    n = hi - lo
-    best = best_all[lo:hi]
-    parent = parent_all[lo:hi]
-    # Row i: the last cell that blocked a segment from point i; row n: the last of all.
-    for k in range(n + 1):
-        witness[k, 0] = 0
-    if shared > 0:
-        _copy_rows(witness, _ZERO, witness_all, donor_lo, shared)
-    if shared_last > 0:
-        _copy_rows(witness, n - shared_last, witness_all, twin_hi - shared_last, shared_last)
-    # Bounding box (rows, cols) of each block of _BLOCK consecutive points.
-    for block in range((n + _BLOCK - 1) // _BLOCK):
+def _block_boxes(points, lo, hi, boxes):
+    """Write the bounding box (rows, cols) of each block of _BLOCK consecutive points."""
+    for block in range((hi - lo + _BLOCK - 1) // _BLOCK):
         first = lo + block * _BLOCK
         last = min(first + _BLOCK, hi)
         boxes[block, 0] = boxes[block, 1] = points[first, 0]
@@ -437,127 +445,209 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
             boxes[block, 1] = max(boxes[block, 1], points[k, 0])
             boxes[block, 2] = min(boxes[block, 2], points[k, 1])
             boxes[block, 3] = max(boxes[block, 3], points[k, 1])
+
+
+@kernel
+def _count_costly(maps, points, lo, n, costly_before):
+    """Write into ``costly_before[k]`` how many of the first k points have a cost."""
     costly_before[0] = 0
-    if use_cost:
+    if maps.use_cost:
         for k in range(n):
-            costly = cell_cost[points[lo + k, 0], points[lo + k, 1]] > 0.0
+            costly = maps.cell_cost[points[lo + k, 0], points[lo + k, 1]] > 0.0
             costly_before[k + 1] = costly_before[k] + (1 if costly else 0)
-    span2 = free_span * free_span
+
+
+@kernel
+def _optimal_candidates(maps, points, lo, n, j, best, incumbent, scratch):
+    """
+    Put the points that may precede point ``j`` better than ``incumbent`` on the heap.
+
+    Returns how many: their keys are lower bounds (best weight plus the
+    straight length), ties with j - 1 kept length-only.  Points a witness
+    refuses are left out, whole blocks at once where a witness's shadow
+    holds their box.
+    """
+    use_cost, sampled = maps.use_cost, maps.sampled
+    boxes, witness, costly_before = scratch.boxes, scratch.witness, scratch.costly_before
+    span2 = maps.free_span * maps.free_span
+    rb, cb = points[lo + j, 0], points[lo + j, 1]
+    size = 0
+    for block in range(0, (j - 1 + _BLOCK - 1) // _BLOCK):
+        i_lo = block * _BLOCK
+        i_hi = min(i_lo + _BLOCK, j - 1)
+        # A witness whose shadow (convex, seen from P_j) holds the block's whole
+        # box refuses all of its points at once.  Kind 2 squares count when every
+        # segment from the block must be cost-free.
+        kind = _ONE
+        if use_cost and costly_before[j] == costly_before[j + 1] \
+                and costly_before[i_lo] == costly_before[i_hi]:
+            far_r = max(boxes[block, 0] - rb, rb - boxes[block, 1], 0)
+            far_c = max(boxes[block, 2] - cb, cb - boxes[block, 3], 0)
+            if float(far_r * far_r + far_c * far_c) > span2:
+                kind = _TWO
+        if not sampled and (_shadowed(boxes, block, rb, cb, witness, n, kind)
+                            or _shadowed(boxes, block, rb, cb, witness, i_lo, kind)
+                            or _shadowed(boxes, block, rb, cb, witness, i_hi - 1, kind)):
+            continue
+        for i in range(i_lo, i_hi):
+            a = lo + i
+            # Few candidates fail the bound, but those cost only a multiply.
+            gap = incumbent - best[i]
+            if gap < 0.0:
+                continue
+            d_row = float(points[a, 0] - rb)
+            d_col = float(points[a, 1] - cb)
+            if d_row * d_row + d_col * d_col > gap * gap * (1.0 + 1e-9) + 1e-9:
+                continue
+            # Refused by a witness: invisible, no need to order it.
+            kind = _ONE
+            if use_cost and _must_be_free(costly_before, i, j, d_row * d_row + d_col * d_col,
+                                          span2):
+                kind = _TWO
+            if not sampled and (_witnessed(witness, i, points[a, 0], points[a, 1], rb, cb, kind)
+                                or _witnessed(witness, n, points[a, 0], points[a, 1], rb, cb,
+                                              kind)):
+                continue
+            bound = best[i] + np.hypot(d_row, d_col)
+            # Length-only, a tie with j - 1 goes to the earlier point (an argmin's).
+            if bound < incumbent or (not use_cost and bound == incumbent):
+                scratch.heap_keys[size] = bound
+                scratch.heap_ids[size] = i
+                size += 1
+    return size
+
+
+@kernel
+def _lightest_visible(maps, points, lo, n, j, best, incumbent, size, spent, work_cap, scratch):
+    """
+    Pop the heap of :func:`_optimal_candidates` until the lightest visible predecessor is known.
+
+    Returns ``(incumbent, chosen, spent, stopped)``: the weight of point
+    ``j``'s best chain and its predecessor (``j - 1`` when no candidate beats
+    it), the work spent so far, and whether the stop flag ended the search.
+    Length-only the first visible candidate is optimal (cheapest first, exact
+    weights); with costs the pops go on while a bound is below the incumbent.
+    """
+    use_cost, work = maps.use_cost, maps.work
+    heap_keys, heap_ids, witness = scratch.heap_keys, scratch.heap_ids, scratch.witness
+    span2 = maps.free_span * maps.free_span
+    rb, cb = points[lo + j, 0], points[lo + j, 1]
+    chosen = j - 1
+    stopped = False
+    for start in range(size // 2 - 1, -1, -1):
+        _heap_sift_down(heap_keys, heap_ids, np.int64(start), size)
+    while size > 0:
+        bound = heap_keys[0]
+        i = heap_ids[0]
+        if use_cost and bound >= incumbent:
+            break
+        if maps.stop_flag[0] != 0:
+            stopped = True
+            break
+        size -= 1
+        heap_keys[0] = heap_keys[size]
+        heap_ids[0] = heap_ids[size]
+        _heap_sift_down(heap_keys, heap_ids, _ZERO, size)
+        before = work[0]
+        a = lo + i
+        d_row = float(points[a, 0] - rb)
+        d_col = float(points[a, 1] - cb)
+        if use_cost and _must_be_free(scratch.costly_before, i, j,
+                                      d_row * d_row + d_col * d_col, span2):
+            # Must be cost-free: then it weighs exactly its length, the bound.
+            visible = _clear(maps.free, maps.sampled, maps.step_cells, maps.memo_free, work,
+                             witness, i, n, points[a, 0], points[a, 1], rb, cb, _TWO)
+            if visible:
+                incumbent = bound
+                chosen = i
+        elif use_cost:
+            total = _costed_total(maps.blocked, maps.sampled, maps.step_cells, maps.cell_cost,
+                                  maps.runs, maps.cost_weight, maps.memo, work, witness, i, n,
+                                  best[i], points[a, 0], points[a, 1], rb, cb, incumbent)
+            visible = total < incumbent
+            if visible:
+                incumbent = total
+                chosen = i
+        elif _clear(maps.blocked, maps.sampled, maps.step_cells, maps.memo, work, witness, i, n,
+                    points[a, 0], points[a, 1], rb, cb, _ONE):
+            visible = True
+            incumbent = bound
+            chosen = i
+        else:
+            visible = False
+        spent += WORK_PER_POP + (work[0] - before) * WORK_PER_TEST
+        if visible and not use_cost:
+            break
+        if spent > work_cap:
+            break
+    return incumbent, chosen, spent, stopped
+
+
+@kernel
+def _optimal(maps, points, lo, hi, keep, work_cap, programme, donor_lo, shared, twin_hi,
+             shared_last, scratch):
+    """
+    Lightest chain of mutually visible points of ``points[lo:hi]`` into ``keep``.
+
+    Return _DONE, _CAPPED (``keep`` untouched) or _STOPPED (the best chain to
+    the last finished point, then the raw rest).  The programme up to point
+    ``j`` depends only on points ``0..j``: the first ``shared`` points, equal
+    to those of a path already done at ``donor_lo``, take its results.  The
+    results stay in ``programme.best[lo:hi]`` and ``programme.parent[lo:hi]``,
+    the witnesses in ``programme.witness[lo:hi]``.  Witnesses are squares of
+    kind 1 (blocked cells), good for any segment, or 2 (blocked or costly
+    cells), good for the segments that must be cost-free: the shared first
+    points and the ``shared_last`` last points (equal to those ending at
+    ``twin_hi``) start with their twins'.
+
+    With costs, a segment longer than ``free_span`` cells between two
+    cost-free points must be cost-free too (:func:`_must_be_free`): it is
+    tested on ``free`` (blocked or costly cells, memo ``memo_free``) and
+    weighs its length.  Other segments are weighed.  ``costly_before[k]``
+    counts the points with cost before point k.
+    """
+    n = hi - lo
+    best = programme.best[lo:hi]
+    parent = programme.parent[lo:hi]
+    witness = scratch.witness
+    # Row i: the last cell that blocked a segment from point i; row n: the last of all.
+    for k in range(n + 1):
+        witness[k, 0] = 0
+    if shared > 0:
+        _copy_rows(witness, _ZERO, programme.witness, donor_lo, shared)
+    if shared_last > 0:
+        _copy_rows(witness, n - shared_last, programme.witness, twin_hi - shared_last,
+                   shared_last)
+    _block_boxes(points, lo, hi, scratch.boxes)
+    _count_costly(maps, points, lo, n, scratch.costly_before)
     best[0] = 0.0
     parent[0] = 0
     if shared > 1:
-        _copy(best_all, lo, best_all, donor_lo, shared)
-        _copy(parent_all, lo, parent_all, donor_lo, shared)
+        _copy(programme.best, lo, programme.best, donor_lo, shared)
+        _copy(programme.parent, lo, programme.parent, donor_lo, shared)
     spent = np.int64(0)
     done = n - 1        # last point whose best chain is final
     status = _DONE
     for j in range(max(shared, 1), n):
-        if stop_flag[0] != 0:
+        if maps.stop_flag[0] != 0:
             done = j - 1
             status = _STOPPED
             break
         b = lo + j
-        rb, cb = points[b, 0], points[b, 1]
         # The step from j - 1 is always allowed: an upper bound for the rest.
-        incumbent = best[j - 1] + _weight(blocked, cell_cost, runs, cost_weight, use_cost, work,
-                                          points[b - 1, 0], points[b - 1, 1], rb, cb)
-        chosen = j - 1
-        size = 0
-        for block in range(0, (j - 1 + _BLOCK - 1) // _BLOCK):
-            i_lo = block * _BLOCK
-            i_hi = min(i_lo + _BLOCK, j - 1)
-            # A witness whose shadow (convex, seen from P_j) holds the block's whole
-            # box refuses all of its points at once.  Kind 2 squares count when every
-            # segment from the block must be cost-free.
-            kind = _ONE
-            if use_cost and costly_before[j] == costly_before[j + 1] \
-                    and costly_before[i_lo] == costly_before[i_hi]:
-                far_r = max(boxes[block, 0] - rb, rb - boxes[block, 1], 0)
-                far_c = max(boxes[block, 2] - cb, cb - boxes[block, 3], 0)
-                if float(far_r * far_r + far_c * far_c) > span2:
-                    kind = _TWO
-            if not sampled and (_shadowed(boxes, block, rb, cb, witness, n, kind)
-                                or _shadowed(boxes, block, rb, cb, witness, i_lo, kind)
-                                or _shadowed(boxes, block, rb, cb, witness, i_hi - 1, kind)):
-                continue
-            for i in range(i_lo, i_hi):
-                a = lo + i
-                # Few candidates fail the bound, but those cost only a multiply.
-                gap = incumbent - best[i]
-                if gap < 0.0:
-                    continue
-                d_row = float(points[a, 0] - rb)
-                d_col = float(points[a, 1] - cb)
-                if d_row * d_row + d_col * d_col > gap * gap * (1.0 + 1e-9) + 1e-9:
-                    continue
-                # Refused by a witness: invisible, no need to order it.
-                kind = _ONE
-                if use_cost and _must_be_free(costly_before, i, j,
-                                              d_row * d_row + d_col * d_col, span2):
-                    kind = _TWO
-                if not sampled and (_witnessed(witness, i, points[a, 0], points[a, 1], rb, cb,
-                                               kind)
-                                    or _witnessed(witness, n, points[a, 0], points[a, 1], rb,
-                                                  cb, kind)):
-                    continue
-                bound = best[i] + np.hypot(d_row, d_col)
-                # Length-only, a tie with j - 1 goes to the earlier point (an argmin's).
-                if bound < incumbent or (not use_cost and bound == incumbent):
-                    heap_keys[size] = bound
-                    heap_ids[size] = i
-                    size += 1
+        incumbent = best[j - 1] + _weight(maps.blocked, maps.cell_cost, maps.runs,
+                                          maps.cost_weight, maps.use_cost, maps.work,
+                                          points[b - 1, 0], points[b - 1, 1], points[b, 0],
+                                          points[b, 1])
+        size = _optimal_candidates(maps, points, lo, n, j, best, incumbent, scratch)
         spent += j + size
-        for start in range(size // 2 - 1, -1, -1):
-            _heap_sift_down(heap_keys, heap_ids, np.int64(start), size)
-        while size > 0:
-            bound = heap_keys[0]
-            i = heap_ids[0]
-            if use_cost and bound >= incumbent:
-                break
-            if stop_flag[0] != 0:
-                status = _STOPPED
-                break
-            size -= 1
-            heap_keys[0] = heap_keys[size]
-            heap_ids[0] = heap_ids[size]
-            _heap_sift_down(heap_keys, heap_ids, _ZERO, size)
-            before = work[0]
-            a = lo + i
-            d_row = float(points[a, 0] - rb)
-            d_col = float(points[a, 1] - cb)
-            if use_cost and _must_be_free(costly_before, i, j, d_row * d_row + d_col * d_col,
-                                          span2):
-                # Must be cost-free: then it weighs exactly its length, the bound.
-                visible = _clear(free, sampled, step_cells, memo_free, work, witness, i, n,
-                                 points[a, 0], points[a, 1], rb, cb, _TWO)
-                if visible:
-                    incumbent = bound
-                    chosen = i
-            elif use_cost:
-                total = _costed_total(blocked, sampled, step_cells, cell_cost, runs, cost_weight,
-                                      memo, work, witness, i, n, best[i], points[a, 0],
-                                      points[a, 1], rb, cb, incumbent)
-                visible = total < incumbent
-                if visible:
-                    incumbent = total
-                    chosen = i
-            elif _clear(blocked, sampled, step_cells, memo, work, witness, i, n, points[a, 0],
-                        points[a, 1], rb, cb, _ONE):
-                visible = True
-                # Cheapest first and exact weights: the first visible one is optimal.
-                incumbent = bound
-                chosen = i
-            else:
-                visible = False
-            spent += WORK_PER_POP + (work[0] - before) * WORK_PER_TEST
-            if visible and not use_cost:
-                break
-            if spent > work_cap:
-                break
+        incumbent, chosen, spent, stopped = _lightest_visible(
+            maps, points, lo, n, j, best, incumbent, size, spent, work_cap, scratch)
         if spent > work_cap:
-            _copy_rows(witness_all, lo, witness, _ZERO, n)
+            _copy_rows(programme.witness, lo, witness, _ZERO, n)
             return _CAPPED
-        if status == _STOPPED:
+        if stopped:
+            status = _STOPPED
             done = j - 1
             break
         best[j] = incumbent
@@ -569,7 +659,7 @@ def _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cos
     while k != 0:
         k = parent[k]
         keep[lo + k] = True
-    _copy_rows(witness_all, lo, witness, _ZERO, n)
+    _copy_rows(programme.witness, lo, witness, _ZERO, n)
     return status
 
 
@@ -628,6 +718,10 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, opti
     witness_greedy = rows[total + longest + 1:total + longest + 3]
     witness_greedy[0, 0] = witness_greedy[1, 0] = 0
     boxes = rows[total + longest + 3:]
+    maps = _SmoothingMaps(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost,
+                          free, memo, memo_free, free_span, work, stop_flag)
+    programme = _Programme(best_all, parent_all, witness_all)
+    optimal_scratch = _OptimalScratch(heap_keys, heap_ids, witness_path, boxes, costly_before)
     for p in range(given, count):
         lo = offsets[p]
         hi = offsets[p + 1]
@@ -648,11 +742,8 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, opti
                     if run > shared_last:
                         shared_last = run
                         twin_hi = offsets[q + 1]
-            status = _optimal(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost,
-                              points, lo, hi, memo, work, work_cap, stop_flag, keep, best_all,
-                              parent_all, donor_lo, shared, witness_all, twin_hi, shared_last,
-                              heap_keys, heap_ids, witness_path, boxes, free, memo_free,
-                              costly_before, free_span)
+            status = _optimal(maps, points, lo, hi, keep, work_cap, programme, donor_lo, shared,
+                              twin_hi, shared_last, optimal_scratch)
             has_witnesses[p] = 1
             if status == _DONE:
                 finished[p] = 1
