@@ -716,11 +716,45 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
     scorer = _Scorer(blocked, region, config, cell_cost, grid.cost_weight,
                      float(config.turn_weight) / float(resolution_m), cost_run, costly_cells)
     best = _BestPaths(region, per_iteration)
-    marks = _AntMarks(grid.n_region, scratch)
+    history, ants_total, ants_arrived, iteration, timed_out = _iterate(
+        config, rng, stop, grid, rules, (s_flat, g_flat), pheromone, scorer, best,
+        _AntMarks(grid.n_region, scratch))
+    stop_reason = f'reached max_iterations = {config.max_iterations}'
+    if best.stagnant_stop:
+        stop_reason = (f'best length unchanged for stagnation_limit = '
+                       f'{config.stagnation_limit} iterations')
+    if timed_out:
+        stop_reason = 'the planning time budget (max_planning_time) ran out'
+    if ants_arrived == 0:
+        stop_reason = (f'no ant reached the goal ({ants_total} ants in {iteration} '
+                       f'iterations); {stop_reason}')
+    return ColonyOutcome(best.cells, best.length, best.iteration,
+                         best.kept(max_candidates), np.asarray(history, dtype=np.float64),
+                         ants_total, ants_arrived, iteration, timed_out, stop_reason,
+                         pheromone.cell_map(region) if pheromone_map else None,
+                         pheromone.final(scratch) if keep_tau else None, pheromone.warm)
+
+
+def _iterate(config: PlannerConfig, rng: np.random.Generator, stop: StopSignal,
+             grid: _AntGrid, rules: _AntRules, ends: tuple[int, int], pheromone: _Pheromone,
+             scorer: _Scorer, best: _BestPaths, marks: _AntMarks) -> tuple:
+    """
+    Run the colony's iterations: walk, score, evaporate, deposit, keep the best.
+
+    Returns ``(history, ants_total, ants_arrived, iterations, timed_out)``;
+    ``best.stagnant_stop`` tells whether the stagnation limit ended the run.
+
+    Raises
+    ------
+    PlanningCancelledError
+        When the stop signal says so.
+
+    """
+    region_of = grid.region_of
+    s_flat, g_flat = ends
     history = []
     ants_total = ants_arrived = 0
     timed_out = False
-    stop_reason = f'reached max_iterations = {config.max_iterations}'
     iteration = 0
     for iteration in range(1, config.max_iterations + 1):
         stamp_base = marks.next_base(config.ant_count)
@@ -741,11 +775,11 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         scores = scorer.scores(paths, lengths) if arrived else lengths
         pheromone.evaporate(config.rho)
         if arrived:
-            pheromone.deposit(region, cells, slots, offsets, np.arange(arrived),
+            pheromone.deposit(region_of, cells, slots, offsets, np.arange(arrived),
                               config.q / np.maximum(scores, 1e-12))
         best.take(iteration, paths, slots, offsets, scores)
         if config.elite_weight > 0.0 and best.flat is not None:
-            pheromone.deposit(region, best.flat, best.slots, np.array([0, len(best.flat)]),
+            pheromone.deposit(region_of, best.flat, best.slots, np.array([0, len(best.flat)]),
                               np.zeros(1, dtype=np.int64),
                               np.array([config.elite_weight * config.q / best.length]))
         history.append(best.length)
@@ -753,8 +787,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
             timed_out = True
             break
         if config.stagnation_limit and best.stagnant >= config.stagnation_limit:
-            stop_reason = (f'best length unchanged for stagnation_limit = '
-                           f'{config.stagnation_limit} iterations')
+            best.stagnant_stop = True
             break
         state = stop.poll()
         if state == CANCELLED:
@@ -762,16 +795,7 @@ def run_colony(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[i
         if state == OUT_OF_TIME:
             timed_out = True
             break
-    if timed_out:
-        stop_reason = 'the planning time budget (max_planning_time) ran out'
-    if ants_arrived == 0:
-        stop_reason = (f'no ant reached the goal ({ants_total} ants in {iteration} '
-                       f'iterations); {stop_reason}')
-    return ColonyOutcome(best.cells, best.length, best.iteration,
-                         best.kept(max_candidates), np.asarray(history, dtype=np.float64),
-                         ants_total, ants_arrived, iteration, timed_out, stop_reason,
-                         pheromone.cell_map(region) if pheromone_map else None,
-                         pheromone.final(scratch) if keep_tau else None, pheromone.warm)
+    return history, ants_total, ants_arrived, iteration, timed_out
 
 
 def _ant_grid(region: ColonyRegion, field: NDArray[np.floating] | None,
@@ -849,10 +873,10 @@ class _Pheromone:
                 self.untouched = np.float32(self.untouched * np.float32(self.scale))
                 self.scale = 1.0
 
-    def deposit(self, region: ColonyRegion, cells, slots, offsets, which,
+    def deposit(self, region_of: NDArray[np.int32], cells, slots, offsets, which,
                 amounts: NDArray[np.float64]) -> None:
         """Add ``amounts`` (true values) on the moves of the paths ``which``."""
-        _deposit(self.tau, self.touched, region.region_of, cells, slots, offsets, which,
+        _deposit(self.tau, self.touched, region_of, cells, slots, offsets, which,
                  amounts / self.scale)
 
     def cell_map(self, region: ColonyRegion) -> NDArray[np.float32]:
@@ -920,6 +944,8 @@ class _BestPaths:
         self.length = math.inf
         self.iteration = 0
         self.stagnant = 0
+        #: The stagnation limit ended the run.
+        self.stagnant_stop = False
         self._candidates: dict[bytes, tuple[float, int, NDArray[np.intp]]] = {}
 
     def _keep(self, path, score: float, iteration: int) -> bytes:

@@ -339,7 +339,7 @@ def cost_layer(raw_blocked: ArrayLike, resolution_m: float, robot_radius_m: floa
 
 
 def padded_cost_layer(cell_cost, cost_weight: float, shape: tuple[int, int],
-                 pad: int) -> tuple[NDArray[np.float32], float]:
+                      pad: int) -> tuple[NDArray[np.float32], float]:
     """
     Return the flat cost layer padded by ``pad`` cells and the weight the kernels use.
 

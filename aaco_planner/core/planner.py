@@ -650,6 +650,52 @@ class Planner:
                 outcome: ColonyOutcome | None, config: PlannerConfig, notes: list[str],
                 times: dict[str, float], t_begin: float, should_stop,
                 budget_s, pheromone: bool) -> PlanResult:
+        candidates = self._candidates(ends, pgrid, guide, outcome, notes)
+        t0 = time.perf_counter()
+        # The final smoothing completes even when the budget has run out; only a
+        # cancellation stops it.
+        with StopSignal(should_stop) as cancel_only:
+            candidates, smoothed_all, fell_back = self._smooth_candidates(
+                pgrid, guide, candidates, config, cancel_only)
+            raw, smoothed, source, iteration, fell = self._best_candidate(
+                ends, pgrid, candidates, smoothed_all, fell_back, config, cancel_only)
+            cancel_only.check('smoothing')
+        times['smoothing'] = time.perf_counter() - t0
+        if config.smoothing == 'exact':
+            # Not for the sampled test: a merged segment has other sample points, and a
+            # thin obstacle its two pieces' samples saw may fall between them.
+            smoothed = _drop_collinear(smoothed)
+        self._remember(pgrid, guide, config, raw, smoothed)
+        factor = pgrid.factor
+        if config.smoothing != 'sampled' and not path_is_clear(self.grid.blocked, smoothed):
+            # A safety net: by construction this does not happen; if it ever does,
+            # the full-resolution plan is the one to trust.
+            if factor > 1:
+                return self.plan(ends.requested_start, ends.requested_goal,
+                                 _full_resolution(config, t_begin), should_stop=should_stop,
+                                 budget_s=_rest(budget_s, t_begin), pheromone=pheromone)
+            raise NoPathError(f'internal check failed: the path from {_cell_text(ends.start)} '
+                              f'to {_cell_text(ends.goal)} touches a blocked cell; refusing '
+                              f'to return it')
+        if fell:
+            notes.append(f'shortcut {config.shortcut} hit its work cap and fell back to greedy')
+        timed_out = outcome is not None and outcome.timed_out
+        guide_len = None
+        if guide.cells is not None:
+            guide_len = float(path_length(_join(ends.start, _to_fine(guide.cells, factor),
+                                                ends.goal)) if factor > 1 else guide.cost)
+        history = outcome.history * factor if outcome is not None else np.zeros(0)
+        return self._result(
+            config, ends, notes, status=STATUS_TIMEOUT if timed_out else STATUS_SUCCESS,
+            reason=_reason(outcome, guide, source, iteration), raw=raw, smoothed=smoothed,
+            t_begin=t_begin, times=times, astar_len=guide_len, iteration=iteration,
+            outcome=outcome, history=history, source=source,
+            pheromone=self._full_pheromone_map(outcome, factor), shortcut_fell_back=fell,
+            reused=guide.reused)
+
+    def _candidates(self, ends: _Endpoints, pgrid: _PlanningGrid, guide: _Guide,
+                    outcome: ColonyOutcome | None, notes: list[str]) -> list[tuple]:
+        """Return the raw paths to smooth as ``(cells, source, iteration)``, the guide's first."""
         candidates = []
         if guide.cells is not None:
             candidates.append((guide.cells, 'astar', 0))
@@ -680,13 +726,20 @@ class Planner:
             raise NoPathError(
                 f'no ant reached the goal cell {_cell_text(ends.goal)} from '
                 f'{_cell_text(ends.start)}: {outcome.stop_reason}')
-        t0 = time.perf_counter()
-        factor = pgrid.factor
-        blocked = self.grid.blocked
+        return candidates
+
+    def _smooth_candidates(self, pgrid: _PlanningGrid, guide: _Guide, candidates: list[tuple],
+                           config: PlannerConfig, cancel_only: StopSignal) -> tuple:
+        """
+        Smooth the candidates on the planning grid; return ``(candidates, smoothed, fell_back)``.
+
+        All greedily; with ``shortcut='optimal'`` only the guide and the best
+        few colony paths by their greedy-smoothed J, then optimally (those
+        are the candidates returned).
+        """
         weight = pgrid.cost_weight
         weighs = self._weighs(config)
-        turn_cells = config.turn_weight / (self.grid.resolution_m * factor)
-        fine_cost = self.grid.cost if weight > 0.0 else None
+        turn_cells = config.turn_weight / (self.grid.resolution_m * pgrid.factor)
 
         def rank(points: NDArray[np.intp]) -> float:
             # J on the planning grid [cells]; the length when nothing is weighed.
@@ -694,114 +747,100 @@ class Planner:
                 return path_length(points)
             return cell_path_objective(points, pgrid.cost, weight, turn_cells)
 
-        # The final smoothing completes even when the budget has run out; only a
-        # cancellation stops it.
-        with StopSignal(should_stop) as cancel_only:
-            raws = [raw for raw, _, _ in candidates]
-            # The cost walks jump across cost-free cells (the run made once per map).
-            maps = self._smoothing_maps(pgrid)
-            run, costly = maps.get('cost_run'), maps.get('costly_cells')
-            smoothed_all, fell_back = smooth_paths(
-                pgrid.blocked, raws, config.smoothing, config.los_sample_step, 'greedy',
-                cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
-                return_fallback=True, cost_run=run, costly_cells=costly)
-            if config.shortcut == 'optimal':
-                # Optimal shortcutting costs tens of ms a long path: rank the colony's
-                # candidates by their greedy-smoothed length (J), then smooth the guide
-                # and the best few optimally.
-                order = sorted(range(1 if guide.cells is not None else 0, len(candidates)),
-                               key=lambda k: rank(smoothed_all[k]))
-                finalists = ([0] if guide.cells is not None else []) + \
-                    order[:_OPTIMAL_FINALISTS]
-                candidates = [candidates[k] for k in finalists]
-                paths = [raws[k] for k in finalists]
-                # With a cache, the guide is smoothed from the goal backwards: the next
-                # plan to this goal descends the same field, its guide ends on the cells
-                # this one ends on, and the programme over them is kept and reused.
-                backwards = (state is not None and factor == 1 and guide.cells is not None)
-                if backwards:
-                    paths[0] = paths[0][::-1]
-                smoothed_all, fell_back, programmes = smooth_paths(
-                    pgrid.blocked, paths, config.smoothing, config.los_sample_step,
-                    'optimal', cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
-                    return_fallback=True,
-                    programme=state.programme if backwards else None,
-                    return_programmes=True, cost_run=run, costly_cells=costly)
-                if backwards:
-                    smoothed_all[0] = smoothed_all[0][::-1]
-                    if programmes[0] is not None:
-                        state.programme = programmes[0]
-            best = None
-            for (raw, source, iteration), smoothed, fb in zip(candidates, smoothed_all,
-                                                              fell_back):
-                if factor > 1:
-                    raw = _join(ends.start, _to_fine(raw, factor), ends.goal)
-                    smoothed, fb2 = smooth_path(
-                        blocked, _join(ends.start, _to_fine(smoothed, factor), ends.goal),
-                        config.smoothing, config.los_sample_step, config.shortcut,
-                        cell_cost=fine_cost, cost_weight=weight, stop=cancel_only,
-                        return_fallback=True)
-                    fb = fb or fb2
-                if weighs:
-                    # The one objective J [m] of the returned waypoints.
-                    objective = path_objective(self.grid.cells_to_world(smoothed), self.grid,
-                                               weight, config.turn_weight).objective
-                    key = (objective, path_length(raw))
-                else:
-                    key = (path_length(smoothed), path_length(raw))
-                if best is None or key < best[0]:
-                    best = (key, raw, smoothed, source, iteration, fb)
-            cancel_only.check('smoothing')
-        times['smoothing'] = time.perf_counter() - t0
-        _, raw, smoothed, source, iteration, fell = best
-        if config.smoothing == 'exact':
-            # Not for the sampled test: a merged segment has other sample points, and a
-            # thin obstacle its two pieces' samples saw may fall between them.
-            smoothed = _drop_collinear(smoothed)
-        if state is not None:
-            if pgrid.factor == 1 and guide.tail is None:
-                state.last_path = np.asarray(smoothed, dtype=np.int32)
-                state.last_raw = np.asarray(raw, dtype=np.int32)
-            with self._cache_lock:
-                self.cache.store(_cache_rest(pgrid, config), pgrid.goal, state)
-        if config.smoothing != 'sampled' and not path_is_clear(blocked, smoothed):
-            # A safety net: by construction this does not happen; if it ever does,
-            # the full-resolution plan is the one to trust.
+        raws = [raw for raw, _, _ in candidates]
+        # The cost walks jump across cost-free cells (the run made once per map).
+        maps = self._smoothing_maps(pgrid)
+        run, costly = maps.get('cost_run'), maps.get('costly_cells')
+        smoothed_all, fell_back = smooth_paths(
+            pgrid.blocked, raws, config.smoothing, config.los_sample_step, 'greedy',
+            cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
+            return_fallback=True, cost_run=run, costly_cells=costly)
+        if config.shortcut != 'optimal':
+            return candidates, smoothed_all, fell_back
+        # Optimal shortcutting costs tens of ms a long path: rank the colony's
+        # candidates by their greedy-smoothed length (J), then smooth the guide
+        # and the best few optimally.
+        order = sorted(range(1 if guide.cells is not None else 0, len(candidates)),
+                       key=lambda k: rank(smoothed_all[k]))
+        finalists = ([0] if guide.cells is not None else []) + order[:_OPTIMAL_FINALISTS]
+        candidates = [candidates[k] for k in finalists]
+        paths = [raws[k] for k in finalists]
+        # With a cache, the guide is smoothed from the goal backwards: the next
+        # plan to this goal descends the same field, its guide ends on the cells
+        # this one ends on, and the programme over them is kept and reused.
+        state = guide.state
+        backwards = (state is not None and pgrid.factor == 1 and guide.cells is not None)
+        if backwards:
+            paths[0] = paths[0][::-1]
+        smoothed_all, fell_back, programmes = smooth_paths(
+            pgrid.blocked, paths, config.smoothing, config.los_sample_step,
+            'optimal', cell_cost=pgrid.cost, cost_weight=weight, stop=cancel_only,
+            return_fallback=True,
+            programme=state.programme if backwards else None,
+            return_programmes=True, cost_run=run, costly_cells=costly)
+        if backwards:
+            smoothed_all[0] = smoothed_all[0][::-1]
+            if programmes[0] is not None:
+                state.programme = programmes[0]
+        return candidates, smoothed_all, fell_back
+
+    def _best_candidate(self, ends: _Endpoints, pgrid: _PlanningGrid, candidates: list[tuple],
+                        smoothed_all: list, fell_back: list, config: PlannerConfig,
+                        cancel_only: StopSignal) -> tuple:
+        """
+        Return ``(raw, smoothed, source, iteration, fell_back)`` of the best candidate.
+
+        On a coarse planning grid each is first brought to full resolution and
+        smoothed there.  Best by J of the returned waypoints (or their length
+        when nothing is weighed), then by the raw path's length.
+        """
+        factor = pgrid.factor
+        weight = pgrid.cost_weight
+        blocked = self.grid.blocked
+        fine_cost = self.grid.cost if weight > 0.0 else None
+        weighs = self._weighs(config)
+        best = None
+        for (raw, source, iteration), smoothed, fb in zip(candidates, smoothed_all, fell_back):
             if factor > 1:
-                return self.plan(ends.requested_start, ends.requested_goal,
-                                 _full_resolution(config, t_begin), should_stop=should_stop,
-                                 budget_s=_rest(budget_s, t_begin), pheromone=pheromone)
-            raise NoPathError(f'internal check failed: the path from {_cell_text(ends.start)} '
-                              f'to {_cell_text(ends.goal)} touches a blocked cell; refusing '
-                              f'to return it')
-        if fell:
-            notes.append(f'shortcut {config.shortcut} hit its work cap and fell back to greedy')
-        timed_out = outcome is not None and outcome.timed_out
-        if outcome is None and guide.reused:
-            reason = (f'replan: the guide down the cached field and the rest of the last path, '
-                      f'smoothed; returned the {source} path')
-        elif outcome is None:
-            reason = 'guide path (A*) with line-of-sight smoothing'
-        else:
-            reason = (f'{outcome.stop_reason}; returned the {source} path'
-                      + ('' if source == 'astar' else f' first found at iteration {iteration}'))
-        pheromone_map = None
-        if outcome is not None and outcome.pheromone is not None:
-            pheromone_map = outcome.pheromone
-            if factor > 1:
-                pheromone_map = np.repeat(np.repeat(pheromone_map, factor, axis=0), factor,
-                                          axis=1)[:self.grid.height, :self.grid.width]
-        guide_len = None
-        if guide.cells is not None:
-            guide_len = float(path_length(_join(ends.start, _to_fine(guide.cells, factor),
-                                                ends.goal)) if factor > 1 else guide.cost)
-        history = outcome.history * factor if outcome is not None else np.zeros(0)
-        return self._result(
-            config, ends, notes, status=STATUS_TIMEOUT if timed_out else STATUS_SUCCESS,
-            reason=reason, raw=raw, smoothed=smoothed, t_begin=t_begin, times=times,
-            astar_len=guide_len, iteration=iteration, outcome=outcome, history=history,
-            source=source, pheromone=pheromone_map, shortcut_fell_back=fell,
-            reused=guide.reused)
+                raw = _join(ends.start, _to_fine(raw, factor), ends.goal)
+                smoothed, fb2 = smooth_path(
+                    blocked, _join(ends.start, _to_fine(smoothed, factor), ends.goal),
+                    config.smoothing, config.los_sample_step, config.shortcut,
+                    cell_cost=fine_cost, cost_weight=weight, stop=cancel_only,
+                    return_fallback=True)
+                fb = fb or fb2
+            if weighs:
+                # The one objective J [m] of the returned waypoints.
+                objective = path_objective(self.grid.cells_to_world(smoothed), self.grid,
+                                           weight, config.turn_weight).objective
+                key = (objective, path_length(raw))
+            else:
+                key = (path_length(smoothed), path_length(raw))
+            if best is None or key < best[0]:
+                best = (key, raw, smoothed, source, iteration, fb)
+        return best[1:]
+
+    def _remember(self, pgrid: _PlanningGrid, guide: _Guide, config: PlannerConfig,
+                  raw: NDArray[np.intp], smoothed: NDArray[np.intp]) -> None:
+        """Keep the goal's state (with the path, for the next replan) in the cache."""
+        state = guide.state
+        if state is None:
+            return
+        if pgrid.factor == 1 and guide.tail is None:
+            state.last_path = np.asarray(smoothed, dtype=np.int32)
+            state.last_raw = np.asarray(raw, dtype=np.int32)
+        with self._cache_lock:
+            self.cache.store(_cache_rest(pgrid, config), pgrid.goal, state)
+
+    def _full_pheromone_map(self, outcome: ColonyOutcome | None,
+                            factor: int) -> NDArray[np.float32] | None:
+        """Return the colony's pheromone map at the map's resolution (None without one)."""
+        if outcome is None or outcome.pheromone is None:
+            return None
+        if factor == 1:
+            return outcome.pheromone
+        return np.repeat(np.repeat(outcome.pheromone, factor, axis=0), factor,
+                         axis=1)[:self.grid.height, :self.grid.width]
 
     def _result(self, config: PlannerConfig, ends: _Endpoints, notes: list[str], *,
                 status: str, reason: str, raw, smoothed, t_begin: float,
@@ -840,6 +879,17 @@ class Planner:
             shortcut_fell_back=shortcut_fell_back, reused=reused,
             objective=objective.objective, objective_length_m=objective.length_m,
             objective_cost=objective.cost, objective_turn=objective.turn)
+
+
+def _reason(outcome: ColonyOutcome | None, guide: _Guide, source: str, iteration: int) -> str:
+    """Return why the plan returned what it did."""
+    if outcome is None and guide.reused:
+        return (f'replan: the guide down the cached field and the rest of the last path, '
+                f'smoothed; returned the {source} path')
+    if outcome is None:
+        return 'guide path (A*) with line-of-sight smoothing'
+    return (f'{outcome.stop_reason}; returned the {source} path'
+            + ('' if source == 'astar' else f' first found at iteration {iteration}'))
 
 
 def _cache_rest(pgrid: _PlanningGrid, config: PlannerConfig) -> tuple:
