@@ -23,7 +23,7 @@ every 1024 expansions.
 from __future__ import annotations
 
 import contextlib
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -95,11 +95,50 @@ def _heuristic(d_row, d_col, knight):
     return (hi - lo) * SQRT5 + (2 * lo - hi) * SQRT2
 
 
+class _AstarSearch(NamedTuple):
+    """The grid and the per-cell arrays of one A* search (padded flat grid)."""
+
+    #: uint8: 0 blocked, 1 open, 2 closed.
+    cells: NDArray[np.uint8]
+    #: float32 cost layer (one element when ``cost_weight`` is 0).
+    cost: NDArray[np.float32]
+    cost_weight: float
+    goal: np.int64
+    stride: np.int64
+    #: Scale of the heap's rounded f keys.
+    key_scale: float
+    flag: NDArray[np.int8]
+    #: Cost from the start, and the parent of each cell (-1: none).
+    g: NDArray[np.float64]
+    parent: NDArray[np.int32]
+
+
+class _AstarMoves(NamedTuple):
+    """The moves: :func:`.moves.move_table` and the row and column of each."""
+
+    offsets: NDArray[np.int64]
+    lengths: NDArray[np.float64]
+    cross_a: NDArray[np.int64]
+    cross_b: NDArray[np.int64]
+    rows: NDArray[np.int64]
+    cols: NDArray[np.int64]
+
+
+class _OpenSet(NamedTuple):
+    """The lowest bucket's heap and the later buckets' entry lists (see :func:`_astar_kernel`)."""
+
+    heap_f: NDArray[np.float64]
+    heap_h: NDArray[np.float64]
+    heap_node: NDArray[np.int32]
+    head: NDArray[np.int32]
+    entry_node: NDArray[np.int32]
+    entry_g: NDArray[np.float64]
+    entry_h: NDArray[np.float64]
+    entry_next: NDArray[np.int32]
+
+
 @kernel
-def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
-               offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
-               g, parent, heap_f, heap_h, heap_node,
-               head, entry_node, entry_g, entry_h, entry_next, state):
+def _astar_run(search, moves, open_set, state):
     """
     Run A* on the open set in ``state`` until it ends or an array is full.
 
@@ -110,6 +149,9 @@ def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
     LLVM's hands free for the loop (a reallocation inside it made the loop
     about 4x slower).
     """
+    cells, cost, cost_weight, goal, stride, key_scale, flag, g, parent = search
+    offsets, lengths, cross_a, cross_b, move_rows, move_cols = moves
+    heap_f, heap_h, heap_node, head, entry_node, entry_g, entry_h, entry_next = open_set
     n_moves = offsets.size
     knight = n_moves > 8
     weighted = cost_weight > 0.0
@@ -264,11 +306,11 @@ def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
     heap_f[0], heap_h[0], heap_node[0] = np.floor(h0 * key_scale + 0.5), h0, start
     g[start] = 0.0
     state = np.array([1, 0, np.int64(h0 * _BUCKETS_PER_UNIT), 0, 0, -1], dtype=np.int64)
+    search = _AstarSearch(cells, cost, cost_weight, goal, stride, key_scale, flag, g, parent)
+    moves = _AstarMoves(offsets, lengths, cross_a, cross_b, move_rows, move_cols)
     while True:
-        status = _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
-                            offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
-                            g, parent, heap_f, heap_h, heap_node,
-                            head, entry_node, entry_g, entry_h, entry_next, state)
+        status = _astar_run(search, moves, _OpenSet(heap_f, heap_h, heap_node, head, entry_node,
+                                                    entry_g, entry_h, entry_next), state)
         if status != _GROW:
             break
         if state[0] + offsets.size > heap_f.size:
@@ -283,6 +325,13 @@ def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
     expansions = state[1]
     if status != _FOUND:
         return status, np.empty(0, dtype=np.int64), np.inf, expansions
+    return status, _walk_back(cells, parent, goal, knight, offsets, cross_a, cross_b), g[goal], \
+        expansions
+
+
+@kernel
+def _walk_back(cells, parent, goal, knight, offsets, cross_a, cross_b):
+    """Return the flat cells from the start to ``goal`` by ``parent``, knight moves rasterised."""
     n_nodes = 1
     node = goal
     while parent[node] != -1:
@@ -316,7 +365,7 @@ def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
         chain[k] = prev
         k += 1
         node = prev
-    return status, chain[:k][::-1].copy(), g[goal], expansions
+    return chain[:k][::-1].copy()
 
 
 def _inside_and_free(blocked: NDArray[np.bool_], cell) -> bool:

@@ -208,9 +208,31 @@ def _weight(blocked, cell_cost, runs, cost_weight, use_cost, work, r0, c0, r1, c
                                                       c1, np.inf, runs)[0]
 
 
+class _SmoothingMaps(NamedTuple):
+    """The maps and switches every segment test of one smoothing call reads."""
+
+    blocked: NDArray[np.bool_]
+    #: Sampled visibility (mode 'sampled') instead of the exact supercover.
+    sampled: bool
+    step_cells: float
+    #: The cost layer and its clear runs (:func:`.line_of_sight.clear_run`).
+    cell_cost: NDArray[np.float32]
+    runs: NDArray[np.uint8]
+    cost_weight: float
+    use_cost: bool
+    #: Blocked or costly cells: the map of the segments that must be cost-free.
+    free: NDArray[np.bool_]
+    #: Memos of the segment tests on ``blocked`` and on ``free``.
+    memo: NDArray[np.int64]
+    memo_free: NDArray[np.int64]
+    free_span: float
+    #: One counter: segment tests so far.
+    work: NDArray[np.int64]
+    stop_flag: NDArray[np.int8]
+
+
 @kernel
-def _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost, points, lo, hi,
-            memo, work, stop_flag, keep, donors, raw, witness, free, memo_free, free_span):
+def _greedy(maps, points, lo, hi, keep, donors, raw, witness):
     """
     Greedy shortcuts of ``points[lo:hi]`` into ``keep``; return _DONE or _STOPPED.
 
@@ -226,6 +248,8 @@ def _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost
     must be cost-free (tested on ``free``), as in :func:`_optimal`; it then
     weighs no more than the sub-path it replaces.
     """
+    blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost, free, memo, \
+        memo_free, free_span, work, stop_flag = maps
     n = hi - lo
     # raw[k]: weight of the raw path from point 0 to point k.  The witnesses
     # (``witness``, 2 rows) may come from other paths: blocked squares all the same.
@@ -389,29 +413,6 @@ def _heap_sift_down(keys, ids, start, size):
             pos = child
         else:
             return
-
-
-class _SmoothingMaps(NamedTuple):
-    """The maps and switches every segment test of one smoothing call reads."""
-
-    blocked: NDArray[np.bool_]
-    #: Sampled visibility (mode 'sampled') instead of the exact supercover.
-    sampled: bool
-    step_cells: float
-    #: The cost layer and its clear runs (:func:`.line_of_sight.clear_run`).
-    cell_cost: NDArray[np.float32]
-    runs: NDArray[np.uint8]
-    cost_weight: float
-    use_cost: bool
-    #: Blocked or costly cells: the map of the segments that must be cost-free.
-    free: NDArray[np.bool_]
-    #: Memos of the segment tests on ``blocked`` and on ``free``.
-    memo: NDArray[np.int64]
-    memo_free: NDArray[np.int64]
-    free_span: float
-    #: One counter: segment tests so far.
-    work: NDArray[np.int64]
-    stop_flag: NDArray[np.int8]
 
 
 class _Programme(NamedTuple):
@@ -761,9 +762,7 @@ def _smooth_all(blocked, sampled, step_cells, cell_cost, runs, cost_weight, opti
                     donors[used, 3] = _common_run(points, lo, hi, offsets[q], offsets[q + 1],
                                                   _ZERO)
                     used += 1
-        status = _greedy(blocked, sampled, step_cells, cell_cost, runs, cost_weight, use_cost,
-                         points, lo, hi, memo, work, stop_flag, keep, donors[:used], raw,
-                         witness_greedy, free, memo_free, free_span)
+        status = _greedy(maps, points, lo, hi, keep, donors[:used], raw, witness_greedy)
         if status == _DONE:
             finished[p] = 2
     return work[0]
