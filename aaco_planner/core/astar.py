@@ -23,17 +23,17 @@ every 1024 expansions.
 from __future__ import annotations
 
 import contextlib
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import NoPathError, PlanningCancelledError, PlanningTimeoutError
+from .errors import NoPathError
 from .jit import kernel, register_warm_up
-from .line_of_sight import derived_of_immutable
+from .costs import padded_cost_layer
 from .moves import CONNECTIVITIES, KNIGHT_OFFSETS, move_table, NEIGHBOUR_OFFSETS, path_length
 from .moves import SQRT2, SQRT5, STEP_COSTS, weighted_knight_step, weighted_step
-from .stop import CANCELLED, OUT_OF_TIME, StopSignal
+from .stop import raise_if_stopped, StopSignal
 
 __all__ = ['astar', 'path_length', 'CONNECTIVITIES', 'NEIGHBOUR_OFFSETS', 'STEP_COSTS']
 
@@ -95,11 +95,50 @@ def _heuristic(d_row, d_col, knight):
     return (hi - lo) * SQRT5 + (2 * lo - hi) * SQRT2
 
 
+class _AstarSearch(NamedTuple):
+    """The grid and the per-cell arrays of one A* search (padded flat grid)."""
+
+    #: uint8: 0 blocked, 1 open, 2 closed.
+    cells: NDArray[np.uint8]
+    #: float32 cost layer (one element when ``cost_weight`` is 0).
+    cost: NDArray[np.float32]
+    cost_weight: float
+    goal: np.int64
+    stride: np.int64
+    #: Scale of the heap's rounded f keys.
+    key_scale: float
+    flag: NDArray[np.int8]
+    #: Cost from the start, and the parent of each cell (-1: none).
+    g: NDArray[np.float64]
+    parent: NDArray[np.int32]
+
+
+class _AstarMoves(NamedTuple):
+    """The moves: :func:`.moves.move_table` and the row and column of each."""
+
+    offsets: NDArray[np.int64]
+    lengths: NDArray[np.float64]
+    cross_a: NDArray[np.int64]
+    cross_b: NDArray[np.int64]
+    rows: NDArray[np.int64]
+    cols: NDArray[np.int64]
+
+
+class _OpenSet(NamedTuple):
+    """The lowest bucket's heap and the later buckets' entry lists (see :func:`_astar_kernel`)."""
+
+    heap_f: NDArray[np.float64]
+    heap_h: NDArray[np.float64]
+    heap_node: NDArray[np.int32]
+    head: NDArray[np.int32]
+    entry_node: NDArray[np.int32]
+    entry_g: NDArray[np.float64]
+    entry_h: NDArray[np.float64]
+    entry_next: NDArray[np.int32]
+
+
 @kernel
-def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
-               offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
-               g, parent, heap_f, heap_h, heap_node,
-               head, entry_node, entry_g, entry_h, entry_next, state):
+def _astar_run(search, moves, open_set, state):
     """
     Run A* on the open set in ``state`` until it ends or an array is full.
 
@@ -110,6 +149,9 @@ def _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
     LLVM's hands free for the loop (a reallocation inside it made the loop
     about 4x slower).
     """
+    cells, cost, cost_weight, goal, stride, key_scale, flag, g, parent = search
+    offsets, lengths, cross_a, cross_b, move_rows, move_cols = moves
+    heap_f, heap_h, heap_node, head, entry_node, entry_g, entry_h, entry_next = open_set
     n_moves = offsets.size
     knight = n_moves > 8
     weighted = cost_weight > 0.0
@@ -264,11 +306,11 @@ def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
     heap_f[0], heap_h[0], heap_node[0] = np.floor(h0 * key_scale + 0.5), h0, start
     g[start] = 0.0
     state = np.array([1, 0, np.int64(h0 * _BUCKETS_PER_UNIT), 0, 0, -1], dtype=np.int64)
+    search = _AstarSearch(cells, cost, cost_weight, goal, stride, key_scale, flag, g, parent)
+    moves = _AstarMoves(offsets, lengths, cross_a, cross_b, move_rows, move_cols)
     while True:
-        status = _astar_run(cells, cost, cost_weight, goal, stride, key_scale,
-                            offsets, lengths, cross_a, cross_b, move_rows, move_cols, flag,
-                            g, parent, heap_f, heap_h, heap_node,
-                            head, entry_node, entry_g, entry_h, entry_next, state)
+        status = _astar_run(search, moves, _OpenSet(heap_f, heap_h, heap_node, head, entry_node,
+                                                    entry_g, entry_h, entry_next), state)
         if status != _GROW:
             break
         if state[0] + offsets.size > heap_f.size:
@@ -283,6 +325,13 @@ def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
     expansions = state[1]
     if status != _FOUND:
         return status, np.empty(0, dtype=np.int64), np.inf, expansions
+    return status, _walk_back(cells, parent, goal, knight, offsets, cross_a, cross_b), g[goal], \
+        expansions
+
+
+@kernel
+def _walk_back(cells, parent, goal, knight, offsets, cross_a, cross_b):
+    """Return the flat cells from the start to ``goal`` by ``parent``, knight moves rasterised."""
     n_nodes = 1
     node = goal
     while parent[node] != -1:
@@ -316,7 +365,7 @@ def _astar_kernel(cells, cost, cost_weight, start, goal, stride, key_scale,
         chain[k] = prev
         k += 1
         node = prev
-    return status, chain[:k][::-1].copy(), g[goal], expansions
+    return chain[:k][::-1].copy()
 
 
 def _inside_and_free(blocked: NDArray[np.bool_], cell) -> bool:
@@ -326,44 +375,12 @@ def _inside_and_free(blocked: NDArray[np.bool_], cell) -> bool:
     return 0 <= row < height and 0 <= col < width and not blocked[row, col]
 
 
-def _padded_cost(cell_cost, cost_weight: float, shape: tuple[int, int],
-                 pad: int) -> tuple[NDArray[np.float32], float]:
-    """Return the flat padded cost layer and the weight the kernels use (0: no layer)."""
-    cost_weight = float(cost_weight)
-    if not np.isfinite(cost_weight) or cost_weight < 0.0:
-        raise ValueError(f'cost_weight must be finite and >= 0, got {cost_weight!r}')
-    if cell_cost is None or cost_weight == 0.0:
-        return np.zeros(1, dtype=np.float32), 0.0
-    cell_cost = np.asarray(cell_cost)
-    if cell_cost.shape != shape:
-        raise ValueError(f'cell_cost has shape {cell_cost.shape}, the grid {shape}')
-
-    def make() -> NDArray[np.float32]:
-        if not (np.all(cell_cost >= 0.0) and np.all(cell_cost < 1.0)):
-            raise ValueError('cell_cost must lie in [0, 1)')
-        padded = np.zeros((shape[0] + 2 * pad, shape[1] + 2 * pad), dtype=np.float32)
-        padded[pad:pad + shape[0], pad:pad + shape[1]] = cell_cost
-        return padded.ravel()
-
-    # A GridMap's layer is immutable: checked and padded once per map (3 ms on 1.7 M cells).
-    return derived_of_immutable(cell_cost, f'padded cost {pad}', make), cost_weight
-
-
 def _stop_context(stop: StopSignal | None, should_stop, deadline):
     """Return ``(context manager, stop signal or None)`` for the old keyword arguments."""
     if stop is not None or (should_stop is None and deadline is None):
         return contextlib.nullcontext(), stop
     signal = StopSignal(should_stop, None if deadline is None else (lambda: deadline))
     return signal, signal
-
-
-def _raise_stopped(status: int, what: str, progress: str = '') -> None:
-    """Raise the error of a kernel stopped by the flag (``progress``: how far it got)."""
-    after = f' after {progress}' if progress else ''
-    if status == CANCELLED:
-        raise PlanningCancelledError(f'{what} cancelled{after}')
-    if status == OUT_OF_TIME:
-        raise PlanningTimeoutError(f'{what} ran out of time{after}')
 
 
 def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, int], *,
@@ -441,7 +458,7 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
     stride = width + 2 * pad
     padded = np.zeros((height + 2 * pad, stride), dtype=np.uint8)  # 1 free, 0 blocked
     padded[pad:pad + height, pad:pad + width] = ~blocked
-    cost, weight = _padded_cost(cell_cost, cost_weight, blocked.shape, pad)
+    cost, weight = padded_cost_layer(cell_cost, cost_weight, blocked.shape, pad)
     offsets, lengths, cross_a, cross_b = move_table(connectivity, stride)
     moves = np.concatenate([NEIGHBOUR_OFFSETS, KNIGHT_OFFSETS])[:len(offsets)]
     s = (int(start[0]) + pad) * stride + int(start[1]) + pad
@@ -457,7 +474,7 @@ def astar(blocked: NDArray[np.bool_], start: tuple[int, int], goal: tuple[int, i
         status, flat, total, expansions = _astar_kernel(
             padded.ravel(), cost, weight, np.int64(s), np.int64(t), np.int64(stride), key_scale,
             offsets, lengths, cross_a, cross_b, moves[:, 0].copy(), moves[:, 1].copy(), flag)
-    _raise_stopped(status, 'A*', f'{expansions} expansions')
+    raise_if_stopped(status, 'A*', f'{expansions} expansions')
     if status != _FOUND:
         raise NoPathError(f'no {connectivity}-connected path from {tuple(start)} to '
                           f'{tuple(goal)} ({expansions} cells searched)')
