@@ -71,6 +71,10 @@
     # smoothed path, which ranks the ants (deposit_length = smoothed) and the final
     # candidates; 0 is off (range [0, 1000])
     turn_weight: 0.0
+    # tours: orders of up to this many stops (the fixed end not counted) are exact (Held-Karp
+    # dynamic programming, time and memory 2^N N^2); above it an ant colony system with 2-opt
+    # and Or-opt orders them within the time budget (range [0, 16])
+    tour_exact_limit: 12
 
     # --- Map parameters ---
     # How a received map becomes the planning grid; a change prepares the map again and
@@ -109,6 +113,9 @@
     # plan's own arrays); a map or request over it is refused with the estimate (code
     # memory_budget) (range [1, 1e+06])
     max_planning_memory_mb: 1024.0
+    # most stops of one tour (its fixed end included); a longer tour is refused at once with
+    # code too_many_stops (range [1, 1000])
+    max_tour_stops: 100
     # memory for the per-goal state of replans to the same goal (the cost-to-go field, the
     # last path, the pheromone with warm_start), least recently used out; a new map or
     # robot_radius empties it; 0 is off [MB] (range [0, 100000]; read-only (set at start-up))
@@ -136,6 +143,13 @@
     # geometry_msgs/PoseStamped goal (RViz 2D Goal Pose); plans from the latest start pose
     # (not empty; read-only (set at start-up))
     goal_topic: 'goal_pose'
+    # geometry_msgs/PoseArray of tour stops in the map frame; plans from the latest start pose
+    # through every stop in the best order, answered on plan_topic and tour_order_topic (not
+    # empty; read-only (set at start-up))
+    tour_topic: 'tour_stops'
+    # geometry_msgs/PoseArray output: the stops of the last tour in visiting order (transient
+    # local, depth 1) (not empty; read-only (set at start-up))
+    tour_order_topic: 'tour_order'
     # nav_msgs/Path output (transient local, depth 1) (not empty; read-only (set at start-up))
     plan_topic: 'plan'
     # nav_msgs/OccupancyGrid of the inflated map (transient local), for RViz (not empty;

@@ -1,11 +1,12 @@
 """
 The node's parameter interface, pinned: what a ROS user sees must not change.
 
-Every one of the 56 parameters with its type, default, range or choices, strict lower bound,
-read-only flag, whether an empty string is allowed, and the ``additional_constraints`` text of
-its descriptor.  The rows below were taken at 1bfda92 (generated from that commit's
-``aaco_planner.ros.parameters.PARAMETERS`` and ``declarations()``) and are literal data, so a
-change to the table that changes the interface fails here, whatever the table looks like.
+Every one of the 60 parameters (56 at 1bfda92, four added for tours) with its type, default,
+range or choices, strict lower bound, read-only flag, whether an empty string is allowed, and
+the ``additional_constraints`` text of its descriptor.  The first 56 rows were taken at
+1bfda92 (generated from that commit's ``aaco_planner.ros.parameters.PARAMETERS`` and
+``declarations()``) and are literal data, so a change to the table that changes the
+interface fails here, whatever the table looks like.
 """
 
 from __future__ import annotations
@@ -135,15 +136,27 @@ INTERFACE = [
      'not empty; read-only (set at start-up)'),
 ]
 
+#: The rows the tours (issue 22) added after 1bfda92, pinned the same way.
+INTERFACE += [
+    ('tour_exact_limit', int, 12, 0, 16, None, False, False, True,
+     'range [0, 16]'),
+    ('max_tour_stops', int, 100, 1, 1000, None, False, False, True,
+     'range [1, 1000]'),
+    ('tour_topic', str, 'tour_stops', None, None, None, False, True, False,
+     'not empty; read-only (set at start-up)'),
+    ('tour_order_topic', str, 'tour_order', None, None, None, False, True, False,
+     'not empty; read-only (set at start-up)'),
+]
+
 BY_NAME = {row[0]: row for row in INTERFACE}
 _ROS_TYPES = {bool: 'PARAMETER_BOOL', int: 'PARAMETER_INTEGER', float: 'PARAMETER_DOUBLE',
               str: 'PARAMETER_STRING'}
 
 
-def test_there_are_56_parameters_with_these_names():
-    assert len(INTERFACE) == len(BY_NAME) == 56
+def test_there_are_60_parameters_with_these_names():
+    assert len(INTERFACE) == len(BY_NAME) == 60
     assert set(PARAMETER_BY_NAME) == set(BY_NAME)
-    assert len(PARAMETER_BY_NAME) == 56
+    assert len(PARAMETER_BY_NAME) == 60
 
 
 @pytest.mark.parametrize('row', INTERFACE, ids=lambda row: row[0])

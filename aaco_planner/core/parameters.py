@@ -1,7 +1,7 @@
 """
 Every parameter of aaco_planner: one table and one coercion.
 
-:data:`PARAMETERS` is the one table of the planner's 56 parameters: the
+:data:`PARAMETERS` is the one table of the planner's 60 parameters: the
 algorithm configuration (:class:`~aaco_planner.core.config.PlannerConfig` is
 made from its rows), the map preparation, the output and the ROS node's own
 ones.  The ROS layer builds its parameter descriptors from it, the node's
@@ -219,6 +219,10 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
          'ours: weight of turning in the objective J [m/rad]: the sum of |heading changes| of '
          'the smoothed path, which ranks the ants (deposit_length = smoothed) and the final '
          'candidates; 0 is off', 0.0, 1000.0),
+    _Row('tour_exact_limit', int, 12, _A,
+         'tours: orders of up to this many stops (the fixed end not counted) are exact '
+         '(Held-Karp dynamic programming, time and memory 2^N N^2); above it an ant colony '
+         'system with 2-opt and Or-opt orders them within the time budget', 0, 16),
     # --- map: the planning grid of a received map ---
     _Row('robot_radius', float, 0.3, _M,
          'obstacles are inflated by this radius before planning (a cell is blocked when its '
@@ -249,6 +253,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
          'memory budget of one plan [MiB] (estimated up front: the map\'s node graph plus the '
          'plan\'s own arrays); a map or request over it is refused with the estimate (code '
          'memory_budget)', 1.0, 1e6),
+    _Row('max_tour_stops', int, 100, _R,
+         'most stops of one tour (its fixed end included); a longer tour is refused at once '
+         'with code too_many_stops', 1, 1000),
     _Row('replan_cache_mb', float, 200.0, _R,
          'memory for the per-goal state of replans to the same goal (the cost-to-go field, the '
          'last path, the pheromone with warm_start), least recently used out; a new map or '
@@ -276,6 +283,13 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     _Row('goal_topic', str, 'goal_pose', _R,
          'geometry_msgs/PoseStamped goal (RViz 2D Goal Pose); plans from the latest start pose',
          read_only=True, allow_empty=False),
+    _Row('tour_topic', str, 'tour_stops', _R,
+         'geometry_msgs/PoseArray of tour stops in the map frame; plans from the latest start '
+         'pose through every stop in the best order, answered on plan_topic and '
+         'tour_order_topic', read_only=True, allow_empty=False),
+    _Row('tour_order_topic', str, 'tour_order', _R,
+         'geometry_msgs/PoseArray output: the stops of the last tour in visiting order '
+         '(transient local, depth 1)', read_only=True, allow_empty=False),
     _Row('plan_topic', str, 'plan', _R, 'nav_msgs/Path output (transient local, depth 1)',
          read_only=True, allow_empty=False),
     _Row('inflated_map_topic', str, 'inflated_map', _R,

@@ -11,7 +11,11 @@ one answer from either:
 2. :func:`plan_request`, once per request: the checks of the two world
    points, the same-cell answer, the memory estimate of the plan, the plan
    and its ends at the exact points (:func:`.endpoints.path_with_exact_ends`)
-   with the polyline's length.
+   with the polyline's length;
+3. :func:`plan_tour_request`, a tour from a start through many stops in the
+   best order (:func:`.tours.plan_tour`): the same checks for every point,
+   every bad stop named with its index and why, the stop cap, the memory and
+   time budgets, and one polyline through every exact stop.
 
 Failures raise the typed :class:`~.errors.PlanningError` subclasses with their
 fields (the cell or point they are about) and their codes.
@@ -35,9 +39,12 @@ from .grid import GridMap
 from .inflation import planning_grid
 from .planner import Planner
 from .result import PlanResult, STATUS_SUCCESS
+from .tours import (BadStopError, DEFAULT_FIELD_MEMORY_MB, DEFAULT_MAX_STOPS, plan_tour,
+                    TooManyStopsError, TourResult)
 
-__all__ = ['PreparedMap', 'RequestOutcome', 'prepare_map', 'plan_request', 'bounds_text',
-           'free_cell_count', 'SAME_POINT_M', 'SAME_CELL_REASON']
+__all__ = ['PreparedMap', 'RequestOutcome', 'TourOutcome', 'prepare_map', 'plan_request',
+           'plan_tour_request', 'bounds_text', 'free_cell_count', 'SAME_POINT_M',
+           'SAME_CELL_REASON']
 
 #: Start and goal closer than this are the same point [m].
 SAME_POINT_M = 1e-6
@@ -279,3 +286,185 @@ def plan_request(prepared: PreparedMap, start_xy: Sequence[float], goal_xy: Sequ
     points = path_with_exact_ends(grid, result.waypoints_world, start, goal)
     return RequestOutcome(result.status, result.reason, points, polyline_length_m(points),
                           result)
+
+
+class TourOutcome(NamedTuple):
+    """
+    The answer to one tour request (a failure raises instead).
+
+    Attributes
+    ----------
+    code : str
+        ``'success'`` or ``'timeout'`` (the budget cut the order search or a
+        leg; the tour still passes every stop).
+    reason : str
+        How the tour was planned, one sentence.
+    points_xy : ndarray of float64, shape (N, 2)
+        The polyline from the exact start through every exact stop, in
+        visiting order, to the exact end [m].
+    length_m : float
+        Its length [m].
+    order : tuple of int
+        Indices of the requested stops in visiting order (the fixed end,
+        always last, not among them).
+    stop_point_index : tuple of int
+        Where each visited stop (then the end) is in ``points_xy``.
+    tour : TourResult
+        The core's tour: the legs, the matrix, the times of the stages.
+
+    """
+
+    code: str
+    reason: str
+    points_xy: NDArray[np.float64]
+    length_m: float
+    order: tuple[int, ...]
+    stop_point_index: tuple[int, ...]
+    tour: TourResult
+
+
+def _stop_name(index: int | None) -> str:
+    return f'stop {index}' if index is not None else 'the end stop'
+
+
+def _reworded_stop_error(exc: BadStopError, points: list[tuple[float, float]],
+                         start: tuple[float, float], prepared: PreparedMap,
+                         config: PlannerConfig) -> BadStopError:
+    """Return ``exc`` with every bad stop said in metres (the core's tour says cells)."""
+    problems = []
+    for index, why, sentence in exc.problems:
+        x_m, y_m = points[index if index is not None else -1]
+        at = f'{_stop_name(index)} ({x_m:.3f}, {y_m:.3f}) m'
+        if why == 'outside_map':
+            sentence = f'{at} is outside the map'
+        elif why == 'occupied':
+            sentence = (f'{at} is blocked and no free cell lies within goal_tolerance = '
+                        f'{config.goal_tolerance_m:g} m')
+        elif why == 'unreachable':
+            sentence = (f'{at} cannot be reached from the start ({start[0]:.3f}, '
+                        f'{start[1]:.3f}) m: no path on the inflated map')
+        problems.append((index, why, sentence))
+    text = '; '.join(sentence for _, _, sentence in problems)
+    if any(why == 'outside_map' for _, why, _ in problems):
+        text += f' (the map: {prepared.bounds_text()})'
+    return type(exc)(f'{len(problems)} bad stop(s): {text}', exc.index, exc.why,
+                     tuple(problems))
+
+
+def plan_tour_request(prepared: PreparedMap, start_xy: Sequence[float],
+                      stops_xy: Sequence[Sequence[float]], config: PlannerConfig, *,
+                      end_xy: Sequence[float] | None = None,
+                      max_stops: int = DEFAULT_MAX_STOPS,
+                      max_planning_memory_mb: float = math.inf,
+                      should_stop: Callable[[], bool] | None = None,
+                      budget_s: Callable[[], float] | float | None = None,
+                      seed: int | None = None,
+                      workers: int | None = None) -> TourOutcome:
+    """
+    Plan a tour from one world point through many stops, in the best order.
+
+    The checks run in this order: the stop count (at least one, at most
+    ``max_stops`` with the end); every point finite; the start inside the
+    map; the memory estimate of a plan on this map; then, in
+    :func:`.tours.plan_tour`, every stop (then the end) inside the map and
+    free or within ``goal_tolerance_m`` of a free cell, all the bad ones
+    named in one error (in metres here, with the map's extent when one is
+    outside), then every stop reachable from the start.  The stops are then
+    ordered (exact up to ``config.tour_exact_limit`` stops), the legs
+    planned and joined.  Each leg's
+    polyline starts and ends at its exact points
+    (:func:`.endpoints.path_with_exact_ends`), and the legs are joined at
+    them.
+
+    Parameters
+    ----------
+    prepared : PreparedMap
+        From :func:`prepare_map`.
+    start_xy : pair of float
+        The exact start [m].
+    stops_xy : sequence of (x, y)
+        The stops [m], in any order; the answer's ``order`` indexes them.
+    config : PlannerConfig
+        The plan of every leg, ``tour_exact_limit``, ``goal_tolerance_m``
+        (a blocked stop moves to a free cell within it), the seed.
+    end_xy : pair of float, optional
+        A fixed last stop [m] (a drop-off, the charger).
+    max_stops : int, optional
+        The most stops, the end included (the node's ``max_tour_stops``).
+    max_planning_memory_mb : float, optional
+        Memory budget [MiB]: a plan's estimate must fit it, and the cost-to-go
+        fields kept for the legs take at most what is left of it (and at
+        most :data:`.tours.DEFAULT_FIELD_MEMORY_MB`).
+    should_stop : callable, optional
+        True cancels.
+    budget_s : float or callable, optional
+        Time budget of the whole tour [s]; default
+        ``config.max_planning_time_s``; 0 is none.
+    seed : int, optional
+        Of the order colony; default ``config.seed``.
+    workers : int, optional
+        Threads for the fields and the legs; default the usable cores.
+
+    Returns
+    -------
+    TourOutcome
+
+    Raises
+    ------
+    InvalidRequestError
+        No stop, or a point that is not a pair of finite numbers.
+    TooManyStopsError
+        More than ``max_stops`` stops.
+    StartOutsideMapError
+        The start lies outside the map (the message gives the map's extent).
+    StopOutsideMapError, StopOccupiedError, StopUnreachableError
+        Every bad stop named, with its index and why (``exc.problems``).
+    StartOccupiedError, MemoryBudgetError, PlanningTimeoutError, PlanningCancelledError
+        A blocked start with no free cell near; over the memory budget; the
+        time budget ran out before the leg costs were known; cancelled.
+
+    """
+    stops_xy = list(stops_xy)
+    count = len(stops_xy) + (end_xy is not None)
+    if not stops_xy:
+        raise InvalidRequestError('a tour needs at least one stop')
+    if count > max_stops:
+        raise TooManyStopsError(f'{count} stops (the end included) is more than '
+                                f'max_tour_stops = {max_stops}')
+    start = _point(start_xy, 'start')
+    points = [_point(value, _stop_name(k)) for k, value in enumerate(stops_xy)]
+    if end_xy is not None:
+        points.append(_point(end_xy, 'the end stop'))
+    grid = prepared.grid
+    start_cell = grid.world_to_cell(*start)
+    if not grid.contains(*start_cell):
+        raise StartOutsideMapError(f'start ({start[0]:.3f}, {start[1]:.3f}) m is outside the '
+                                   f'map ({prepared.bounds_text()})', point_xy_m=start)
+    cells = [grid.world_to_cell(*point) for point in points]
+    _check_memory(grid, prepared.free_cells, config, max_planning_memory_mb, 'request')
+    estimate = estimate_plan_memory_mb(grid.height, grid.width, prepared.free_cells, config)
+    field_memory_mb = max(0.0, min(DEFAULT_FIELD_MEMORY_MB, max_planning_memory_mb - estimate))
+    try:
+        tour = plan_tour(prepared.planner, start_cell, cells[:len(stops_xy)], config,
+                         end_cell=cells[-1] if end_xy is not None else None,
+                         exact_limit=config.tour_exact_limit, budget_s=budget_s,
+                         should_stop=should_stop, seed=seed, field_memory_mb=field_memory_mb,
+                         workers=workers, max_stops=max_stops)
+    except BadStopError as exc:
+        raise _reworded_stop_error(exc, points, start, prepared, config) from None
+    visit = [start] + [points[k] for k in tour.order] + points[len(stops_xy):]
+    parts, marks = [], []
+    for k, leg in enumerate(tour.legs):
+        leg_points = path_with_exact_ends(grid, grid.cells_to_world(leg.waypoints_cells),
+                                          visit[k], visit[k + 1])
+        parts.append(leg_points if k == 0 else leg_points[1:])
+        marks.append(sum(len(part) for part in parts) - 1)
+    joined = np.concatenate(parts).astype(np.float64)
+    # Joined at the exact stops: drop a repeated point (a stop in its start's cell).
+    keep = np.ones(len(joined), dtype=bool)
+    keep[1:] = np.any(np.diff(joined, axis=0) != 0.0, axis=1)
+    index_after = np.cumsum(keep) - 1
+    marks = tuple(int(index_after[mark]) for mark in marks)
+    joined = joined[keep]
+    return TourOutcome(tour.status, tour.reason, joined, polyline_length_m(joined), tour.order,
+                       marks, tour)
