@@ -1,5 +1,5 @@
 """
-``aaco_plan``: plan one path on a map file from the command line, without ROS.
+``aaco_plan``: plan one path, or a tour through many stops, on a map file, without ROS.
 
 Examples
 --------
@@ -17,6 +17,13 @@ Try the node's warehouse profile offline (the node's parameter YAML, its names):
     aaco_plan "$MAP" --world --start -13 -22 --goal 12 22 \
         --params-file config/warehouse.yaml --json
 
+Plan a tour: from the start through every ``--stop`` in the best order (and,
+with ``--end``, to a fixed last stop), one path; ``order`` in the JSON gives
+the ``--stop`` indices in visiting order::
+
+    aaco_plan "$MAP" --world --start -12.5 -20 --stop 10 20 --stop -5 5 \
+        --stop 3 -15 --end -12 -21 --json --png tour.png
+
 The settings are made in this order, each over the one before: the node's
 defaults (the CLI has none of its own: see "Defaults" in
 :mod:`aaco_planner.core.parameters`), ``--preset``, ``--params-file``, the
@@ -27,11 +34,14 @@ does; ``--preset traditional`` is the paper's baseline ACO.
 
 The map is prepared and the request answered by the node's request path
 (:func:`aaco_planner.core.request.prepare_map` and
-:func:`aaco_planner.core.request.plan_request`), so the node and ``aaco_plan``
-give one input the same answer: the same polyline, reason and code.
+:func:`aaco_planner.core.request.plan_request`, and
+:func:`aaco_planner.core.request.plan_tour_request` for a tour), so the node
+and ``aaco_plan`` give one input the same answer: the same polyline, reason
+and code.
 
 Exit status: 0 with a path, 2 for bad input (arguments, map, configuration,
-start/goal outside the map or occupied), 3 when no path exists.
+start/goal outside the map or occupied, a bad stop: every one named), 3 when
+no path exists (for a tour: a stop the start cannot reach).
 
 """
 
@@ -54,9 +64,10 @@ from .core.grid import GridMap
 from .core.parameters import (ALGORITHMS, CONFIG_GROUPS, default_values, GROUP_MAP,
                               PARAMETER_BY_FIELD, PARAMETER_BY_NAME, PARAMETERS,
                               value_from_text, value_problem)
-from .core.request import bounds_text, PreparedMap, RequestOutcome
+from .core.request import bounds_text, PreparedMap, RequestOutcome, TourOutcome
 from .core.result import objective_values, PlanResult
 from .core.settings import PlannerSettings, settings_from_values
+from .core.tours import StopUnreachableError
 from .mapfiles import load_map_server_yaml, load_movingai_map
 
 __all__ = ['main', 'build_parser', 'parse_set_options', 'EXIT_OK', 'EXIT_BAD_INPUT',
@@ -67,7 +78,7 @@ EXIT_BAD_INPUT = 2
 EXIT_NO_PATH = 3
 
 #: The node's bounds that the shared request path applies offline too.
-_BOUNDS_USED = ('max_planning_memory_mb',)
+_BOUNDS_USED = ('max_planning_memory_mb', 'max_tour_stops')
 #: The parameters aaco_plan uses: the configuration, the map preparation and the bounds.
 _USED = tuple(spec.name for spec in PARAMETERS
               if spec.group in CONFIG_GROUPS or spec.group == GROUP_MAP
@@ -112,10 +123,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--start', nargs=2, metavar=('X', 'Y'), required=True,
                         help='start: cell x (column) and y (row) index of the grid, '
                              'or metres with --world')
-    parser.add_argument('--goal', nargs=2, metavar=('X', 'Y'), required=True,
+    target = parser.add_mutually_exclusive_group(required=True)
+    target.add_argument('--goal', nargs=2, metavar=('X', 'Y'),
                         help='goal, same convention as --start')
+    target.add_argument('--stop', nargs=2, metavar=('X', 'Y'), action='append', dest='stops',
+                        help='a stop of a tour (repeatable; same convention as --start): '
+                             'the path visits every stop in the best order (exact up to '
+                             'tour_exact_limit stops, an ant colony above); the JSON\'s '
+                             'order lists the --stop indices in visiting order')
+    parser.add_argument('--end', nargs=2, metavar=('X', 'Y'), default=None,
+                        help='with --stop: a fixed last stop (a drop-off, the charger)')
     parser.add_argument('--world', action='store_true',
-                        help='--start/--goal are world coordinates [m], not cell indices')
+                        help='--start/--goal/--stop/--end are world coordinates [m], not cell '
+                             'indices')
     parser.add_argument('--robot-radius', type=float, default=None, metavar='M',
                         help='inflate obstacles by this radius [m] (the node\'s robot_radius; '
                              f'default {_DEFAULTS["robot_radius"]}, the node\'s, or the '
@@ -347,14 +367,16 @@ def _extent_text(grid: GridMap) -> str:
 
 
 def _request_point(grid: GridMap, values: Sequence[str], world: bool,
-                   what: str) -> tuple[float, float]:
+                   what: str, check_inside: bool = True) -> tuple[float, float]:
     """
     Turn ``--start``/``--goal`` X Y into the exact world point of the request.
 
     With ``--world`` the numbers are the point [m]; the request path checks
     it (finite, inside the map).  In cell mode they are a cell's x (column)
     and y (row), refused here when outside the map (with the cell as given
-    and the map's extent); the point is the cell's centre.
+    and the map's extent) unless ``check_inside`` is False (a tour's stops:
+    the request path names every bad stop at once); the point is the cell's
+    centre.
     """
     if world:
         try:
@@ -369,7 +391,7 @@ def _request_point(grid: GridMap, values: Sequence[str], world: bool,
         raise _UsageError(
             f'--{what} X Y must be integer cell indices (or use --world for metres), '
             f'got {" ".join(values)}') from None
-    if not grid.contains(y, x):
+    if check_inside and not grid.contains(y, x):
         x_m, y_m = grid.cell_to_world(y, x)
         code = 'start_outside_map' if what == 'start' else 'goal_outside_map'
         raise _UsageError(f'{what} cell x={x} y={y} (centre ({x_m:.3f}, {y_m:.3f}) m) is '
@@ -497,6 +519,99 @@ def _summary(result: PlanResult, grid: GridMap) -> str:
     return '\n'.join(lines)
 
 
+def _stop_label(node: int, n_stops: int) -> int | str:
+    """Return a tour node as the JSON names it: ``'start'``, a ``--stop`` index, ``'end'``."""
+    if node == 0:
+        return 'start'
+    return node - 1 if node <= n_stops else 'end'
+
+
+def _tour_json(outcome: TourOutcome, start_xy, stops_xy, end_xy, grid: GridMap,
+               planning: GridMap, args: argparse.Namespace, kind: str,
+               settings: PlannerSettings, startup_s: float) -> dict[str, Any]:
+    """
+    Return the ``--json`` object of a tour.
+
+    The whole Path has the keys of a plan that apply to it (``status``,
+    ``reason``, ``path_world``, ``length_m``, ``time_s``, ``startup_s``, the
+    map's and the settings' keys); beside them ``order`` (the ``--stop``
+    indices in visiting order; a fixed ``--end`` is always last and not
+    among them), ``order_exact`` (proven optimal on the leg-cost matrix),
+    the time of each stage (``time_fields_s``, ``time_order_s``,
+    ``time_legs_s``), ``stop_path_index`` (where each visited stop, then the
+    end, lies in ``path_world``) and ``legs``, each with its ``from`` and
+    ``to`` (``'start'``, a ``--stop`` index or ``'end'``) and its part of
+    ``path_world``.
+    """
+    tour = outcome.tour
+    config = settings.config
+    n_stops = len(stops_xy)
+    points = outcome.points_xy
+    bounds = (0,) + tuple(outcome.stop_point_index)
+    legs = []
+    for k, leg in enumerate(tour.legs):
+        part = points[bounds[k]:bounds[k + 1] + 1]
+        legs.append({
+            'from': _stop_label(leg.from_node, n_stops), 'to': _stop_label(leg.to_node, n_stops),
+            'length_m': float(np.hypot(*np.diff(part, axis=0).T).sum()) if len(part) > 1
+            else 0.0,
+            'source': leg.source, 'status': leg.status, 'field_reused': bool(leg.field_reused),
+            'time_s': float(leg.time_s),
+            'path_world': [[float(x), float(y)] for x, y in part.tolist()]})
+    return {
+        'status': outcome.code,
+        'reason': outcome.reason,
+        'length_m': float(outcome.length_m),
+        'objective': _finite_or_none(tour.objective),
+        'time_s': float(tour.time_total_s),
+        'startup_s': float(startup_s),
+        'time_fields_s': float(tour.time_fields_s),
+        'time_order_s': float(tour.time_order_s),
+        'time_legs_s': float(tour.time_legs_s),
+        'order': [int(k) for k in outcome.order],
+        'order_exact': bool(tour.order_exact),
+        'order_method': tour.order_method,
+        'order_cost_cells': _finite_or_none(tour.order_cost),
+        'colony_iterations': int(tour.colony_iterations),
+        'fields_computed': int(tour.costs.fields_computed),
+        'start_world': [float(v) for v in start_xy],
+        'stops_world': [[float(x), float(y)] for x, y in stops_xy],
+        'end_world': [float(v) for v in end_xy] if end_xy is not None else None,
+        'stop_path_index': [int(i) for i in outcome.stop_point_index],
+        'path_world': [[float(x), float(y)] for x, y in points.tolist()],
+        'legs': legs,
+        'algorithm': config.algorithm,
+        'seed': config.seed,
+        'tour_exact_limit': config.tour_exact_limit,
+        'max_tour_stops': settings.max_tour_stops,
+        'map': str(args.map),
+        'map_format': kind,
+        'map_width': grid.width,
+        'map_height': grid.height,
+        'resolution_m': grid.resolution_m,
+        'robot_radius_m': settings.robot_radius_m,
+        'inflation_radius_m': settings.inflation_radius_m,
+        'cost_scaling_factor': settings.cost_scaling_factor,
+        'cost_layer': planning.cost is not None,
+    }
+
+
+def _tour_summary(outcome: TourOutcome, n_stops: int) -> str:
+    """Return a short human-readable account of the tour."""
+    tour = outcome.tour
+    order = ' -> '.join(['start'] + [str(k) for k in outcome.order]
+                        + (['end'] if tour.costs.fixed_end else []))
+    return '\n'.join([
+        f'{outcome.code}: tour through {n_stops} stop(s), {outcome.length_m:.3f} m, '
+        f'{len(outcome.points_xy)} points',
+        f'  order {order} ({"exact" if tour.order_exact else "not proven optimal"}, '
+        f'{tour.order_method})',
+        f'  time {tour.time_total_s * 1000.0:.1f} ms (fields {tour.time_fields_s * 1000.0:.1f}, '
+        f'order {tour.time_order_s * 1000.0:.1f}, legs {tour.time_legs_s * 1000.0:.1f})',
+        f'  {outcome.reason}',
+    ])
+
+
 def _fail(message: str, code: int, args: argparse.Namespace | None,
           error_code: str) -> int:
     """Report a failure on stderr (and as JSON on stdout with --json); return ``code``."""
@@ -536,6 +651,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _fail("--png needs matplotlib, which is not installed; install it with: "
                          "pip install 'aaco_planner[plot]'", EXIT_BAD_INPUT, args,
                          'missing_dependency')
+    if args.end is not None and args.stops is None:
+        return _fail('--end is the fixed last stop of a tour: give it with --stop',
+                     EXIT_BAD_INPUT, args, 'bad_argument')
     if args.robot_radius is not None and not (math.isfinite(args.robot_radius)
                                               and args.robot_radius >= 0.0):
         return _fail(f'--robot-radius must be finite and >= 0, got {args.robot_radius}',
@@ -543,7 +661,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     started = time.perf_counter()
     from .core import jit
-    from .core.request import plan_request, prepare_map
+    from .core.request import plan_request, plan_tour_request, prepare_map
     jit.warm_up()  # compile or load the kernels here, so time_s is the plan alone
     startup_s = time.perf_counter() - started
 
@@ -551,7 +669,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         settings = _build_settings(args)
         grid, kind = _load_grid(args.map, settings)
         start_xy = _request_point(grid, args.start, args.world, 'start')
-        goal_xy = _request_point(grid, args.goal, args.world, 'goal')
+        if args.stops is not None:
+            stops_xy = [_request_point(grid, values, args.world, 'stop', check_inside=False)
+                        for values in args.stops]
+            end_xy = (_request_point(grid, args.end, args.world, 'end', check_inside=False)
+                      if args.end is not None else None)
+        else:
+            goal_xy = _request_point(grid, args.goal, args.world, 'goal')
         # The node's request path: the map's memory estimate, cost layer and inflation, then
         # the request (bounds, start = goal, same cell, memory, plan, exact ends).  One plan:
         # no replan cache.
@@ -561,17 +685,25 @@ def main(argv: Sequence[str] | None = None) -> int:
             cost_scaling_factor=settings.cost_scaling_factor,
             max_planning_memory_mb=settings.max_planning_memory_mb, config=settings.config)
         asked = time.perf_counter()
-        outcome = plan_request(prepared, start_xy, goal_xy, settings.config,
-                               max_planning_memory_mb=settings.max_planning_memory_mb)
+        if args.stops is not None:
+            tour = plan_tour_request(prepared, start_xy, stops_xy, settings.config,
+                                     end_xy=end_xy, max_stops=settings.max_tour_stops,
+                                     max_planning_memory_mb=settings.max_planning_memory_mb)
+        else:
+            outcome = plan_request(prepared, start_xy, goal_xy, settings.config,
+                                   max_planning_memory_mb=settings.max_planning_memory_mb)
         answer_s = time.perf_counter() - asked
     except _UsageError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT, args, exc.code)
-    except NoPathError as exc:
+    except (NoPathError, StopUnreachableError) as exc:
         return _fail(str(exc), EXIT_NO_PATH, args, exc.code)
     except PlanningError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT, args, exc.code)
 
     planning = prepared.grid
+    if args.stops is not None:
+        return _answer_tour(tour, start_xy, stops_xy, end_xy, grid, planning, args, kind,
+                            settings, startup_s)
     if outcome.result is None:
         result = _same_cell_result(outcome, planning, answer_s)
     else:
@@ -592,6 +724,27 @@ def main(argv: Sequence[str] | None = None) -> int:
                                       startup_s)))
     else:
         print(_summary(result, grid))
+        if args.png is not None:
+            print(f'  picture: {args.png}')
+    return EXIT_OK
+
+
+def _answer_tour(tour: TourOutcome, start_xy, stops_xy, end_xy, grid: GridMap,
+                 planning: GridMap, args: argparse.Namespace, kind: str,
+                 settings: PlannerSettings, startup_s: float) -> int:
+    """Draw (``--png``) and print a planned tour; return the exit status."""
+    if args.png is not None:
+        from .plotting import save_tour_png
+        try:
+            save_tour_png(args.png, grid, planning, tour.points_xy, start_xy, stops_xy,
+                          tour.order, tour.stop_point_index, end_xy)
+        except (RuntimeError, OSError) as exc:
+            return _fail(f'cannot write {args.png}: {exc}', EXIT_BAD_INPUT, args, 'png_failed')
+    if args.json:
+        print(json.dumps(_tour_json(tour, start_xy, stops_xy, end_xy, grid, planning, args,
+                                    kind, settings, startup_s)))
+    else:
+        print(_tour_summary(tour, len(stops_xy)))
         if args.png is not None:
             print(f'  picture: {args.png}')
     return EXIT_OK
