@@ -35,6 +35,7 @@ def test_displays_listen_on_the_node_topics_with_matching_qos():
         'Inflated map': ('rviz_default_plugins/Map', _default('inflated_map_topic')),
         'Pheromone': ('rviz_default_plugins/Map', _default('pheromone_topic')),
         'Plan': ('rviz_default_plugins/Path', _default('plan_topic')),
+        'Tour order': ('rviz_default_plugins/PoseArray', _default('tour_order_topic')),
     }
     assert set(expected) <= set(displays)
     for name, (cls, topic) in expected.items():

@@ -122,7 +122,8 @@ CODES = {
     'success': 'a path (the Path is not empty)',
     'timeout': 'max_planning_time ran out: the best path so far, or an empty plan if none yet',
     'busy': 'the queue is full (max_queued_plans): refused at once, ask again later',
-    'superseded': 'goal_pose only: a newer goal_pose replaced this one before it finished',
+    'superseded': 'goal_pose and tours only: a newer goal_pose or tour replaced this one '
+                  'before it finished',
     'cancelled': 'the node is shutting down (SIGINT/SIGTERM)',
     'memory_budget': 'the plan would need more than max_planning_memory_mb (estimate given)',
     'path_too_long': 'the path has more waypoints than max_path_poses',
@@ -137,6 +138,10 @@ CODES = {
     'start_occupied': 'the start is blocked and no free cell lies within start_escape',
     'goal_occupied': 'the goal is blocked and no free cell lies within the goal tolerance',
     'no_path': 'start and goal are not connected on the inflated map',
+    'too_many_stops': 'a tour has more stops than max_tour_stops',
+    'stop_outside_map': 'a tour stop lies outside the map (every bad stop is named)',
+    'stop_occupied': 'a tour stop is blocked and no free cell lies within the goal tolerance',
+    'stop_unreachable': 'a tour stop is not connected to the start on the inflated map',
     'invalid_config': 'the parameters of the request break a rule (should not happen: the '
                       'node validates every set)',
     'internal_error': 'a bug: logged with its traceback (diagnostics level ERROR)',

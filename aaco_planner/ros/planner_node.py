@@ -75,6 +75,8 @@ from aaco_planner.ros.run import drain
 from aaco_planner.ros.run import spin_until
 from aaco_planner.ros.run import startup_message
 from aaco_planner.ros.run import stop_on_signals
+from aaco_planner.ros.tours import TourPart
+from aaco_planner.ros.tours import TourRequest
 from aaco_planner.server import allocator
 from aaco_planner.server.scheduler import GOAL_POSE
 from aaco_planner.server.scheduler import MAKE_PLAN
@@ -92,7 +94,7 @@ def _qos(depth: int, transient_local: bool) -> QoSProfile:
                       reliability=ReliabilityPolicy.RELIABLE, durability=durability)
 
 
-class AacoPlannerNode(ParameterPart, PlanningPart, Node):
+class AacoPlannerNode(ParameterPart, TourPart, PlanningPart, Node):
     """
     The A*-ACO global planner node (see :mod:`aaco_planner.ros.interface`).
 
@@ -171,6 +173,7 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
         self._service = self.create_service(
             GetPlan, topics['make_plan_service'], self._on_make_plan,
             qos_profile=_qos(SERVICE_DEPTH, False), callback_group=self._service_group)
+        self._create_tour_interfaces()
         self._status_timer = self.create_timer(STATUS_PERIOD_S, self._publish_status,
                                                callback_group=MutuallyExclusiveCallbackGroup())
 
@@ -315,6 +318,9 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
             return
         try:
             wait_s = (request.started or time.perf_counter()) - request.received
+            if isinstance(request, TourRequest):
+                self._answer_tour(request, outcome, wait_s)
+                return
             self._report(outcome, request.snapshot or self._settings, request.source, wait_s)
             if request.source == GOAL_POSE:
                 if outcome.code != 'superseded':  # the newer goal's plan answers instead
