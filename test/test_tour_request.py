@@ -129,10 +129,17 @@ def test_tour_exact_limit_decides_the_solver():
     assert colony.tour.order_cost >= exact.tour.order_cost - 1e-9
 
 
-def test_importing_the_request_path_registers_the_order_kernels_for_warm_up():
+def test_what_the_front_ends_import_before_warm_up_registers_the_order_kernels():
+    """aaco_plan imports core.request before jit.warm_up; so does the node (ros.requests)."""
+    import subprocess
     import sys
-
-    from aaco_planner.core import jit
-    assert 'aaco_planner.core.ordering' in sys.modules
-    names = {f'{f.__module__}:{f.__name__}' for f in jit._WARM_UPS}
-    assert 'aaco_planner.core.ordering:_warm_up' in names
+    code = '\n'.join([
+        'from aaco_planner.core import jit',
+        'import aaco_planner.core.request',
+        'print(sorted(f"{f.__module__}:{f.__name__}" for f in jit._WARM_UPS'
+        ' if "ordering" in f.__module__))',
+    ])
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "['aaco_planner.core.ordering:_warm_up']"
