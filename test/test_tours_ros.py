@@ -130,6 +130,25 @@ def test_a_tour_passes_every_stop_in_the_published_order(session):
         float(np.hypot(*np.diff(xy, axis=0).T).sum()), rel=1e-6)
 
 
+def test_the_node_and_the_core_request_path_give_the_same_tour(session):
+    from aaco_planner.core.parameters import default_values
+    from aaco_planner.core.request import plan_tour_request, prepare_map
+    from aaco_planner.core.settings import settings_from_values
+    from aaco_planner.ros.conversions import grid_from_occupancy_grid
+
+    settings = settings_from_values({**default_values(), **PARAMS})
+    prepared = prepare_map(grid_from_occupancy_grid(_map()),
+                           robot_radius_m=settings.robot_radius_m, config=settings.config)
+    expected = plan_tour_request(prepared, START, STOPS, settings.config,
+                                 max_stops=settings.max_tour_stops)
+    path, order, diag = _tour(session, STOPS)
+    assert [int(k) for k in diag['order'].split()] == list(expected.order)
+    assert float(diag['length_m']) == pytest.approx(expected.length_m, abs=1e-5)
+    xy = path_xy(path)
+    for point in expected.points_xy:  # every vertex of the polyline is a pose of the Path
+        assert np.hypot(*(xy - point).T).min() < 1e-9
+
+
 def test_every_bad_stop_is_named_in_the_reason(session):
     mark = session.log_mark()
     path, order, diag = _tour(session, [(50.0, 1.0), STOPS[0], IN_BLOCK])

@@ -120,6 +120,10 @@ class TourPart:
             callback_group=MutuallyExclusiveCallbackGroup())
         self._tour_order_pub = self.create_publisher(PoseArray, topics['tour_order_topic'],
                                                      _transient_local(1))
+        self.get_logger().info(
+            f'tours: stops on {self._tour_sub.topic_name} (PoseArray, up to '
+            f'{topics["max_tour_stops"]}), the order on {self._tour_order_pub.topic_name} '
+            f'(transient local, depth 1), the Path on the plan topic')
 
     def _on_tour(self, msg: PoseArray) -> None:
         self._scheduler.submit(TourRequest(GOAL_POSE, stops=msg))
