@@ -61,7 +61,10 @@ def measure(repeats: int) -> dict[str, dict[str, dict[str, float]]]:
     """
     from aaco_planner.core import jit, Planner, PlannerConfig
     from aaco_planner.core.inflation import planning_grid
-    from aaco_planner.core.maps import load_map_server_yaml
+    try:
+        from aaco_planner.mapfiles import load_map_server_yaml
+    except ImportError:  # a checkout from before the map loaders left the core
+        from aaco_planner.core.maps import load_map_server_yaml
     import aaco_planner.core.planner  # noqa: F401 - registers every kernel's warm-up
 
     jit.warm_up()
