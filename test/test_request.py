@@ -70,11 +70,11 @@ def test_prepare_map_builds_what_depends_on_the_map():
         'x -1.000..5.000 m, y 2.000..8.000 m'
 
 
-def test_prepare_map_refuses_over_the_memory_budget_before_inflating(monkeypatch):
+def test_prepare_map_refuses_a_map_too_large_for_its_cells_before_inflating(monkeypatch):
     from aaco_planner.core import request
 
     raw = room_map()
-    estimate = estimate_plan_memory_mb(60, 60, free_cell_count(raw), CONFIG)
+    estimate = estimate_plan_memory_mb(60, 60, 0, CONFIG)  # the cells alone, no free cell
     inflated = []
     monkeypatch.setattr(request, 'planning_grid', lambda *a: inflated.append(a))
     with pytest.raises(MemoryBudgetError) as info:
@@ -84,8 +84,25 @@ def test_prepare_map_refuses_over_the_memory_budget_before_inflating(monkeypatch
     exc = info.value
     assert exc.code == 'memory_budget'
     assert exc.estimate_mb == pytest.approx(estimate) and exc.budget_mb == estimate * 0.99
-    assert f'needs an estimated {estimate:.0f} MiB per plan' in str(exc)
+    assert f'needs at least {estimate:.0f} MiB per plan' in str(exc)
     assert '60 x 60 map' in str(exc) and 'max_planning_memory_mb' in str(exc)
+
+
+def test_prepare_map_estimates_from_the_inflated_free_cells():
+    # Issue 20: the estimate of the grid the plans run on, not of the map before inflation.
+    raw = room_map()
+    inflated_free = free_cell_count(planning_grid(raw, RADIUS, 0.0, 3.0))
+    assert inflated_free < free_cell_count(raw)
+    estimate = estimate_plan_memory_mb(60, 60, inflated_free, CONFIG)
+    before_inflation = estimate_plan_memory_mb(60, 60, free_cell_count(raw), CONFIG)
+    ready = prepare_map(raw, robot_radius_m=RADIUS, config=CONFIG,
+                        max_planning_memory_mb=(estimate + before_inflation) / 2.0)
+    assert ready.free_cells == inflated_free
+    with pytest.raises(MemoryBudgetError) as info:
+        prepare_map(raw, robot_radius_m=RADIUS, max_planning_memory_mb=estimate * 0.99,
+                    config=CONFIG)
+    assert info.value.estimate_mb == pytest.approx(estimate)
+    assert f'{inflated_free} free cells after inflation' in str(info.value)
 
 
 # ---------------------------------------------------------------------------

@@ -25,6 +25,7 @@ __all__ = [
     'StartOccupiedError',
     'GoalOccupiedError',
     'NoPathError',
+    'NoAntArrivedError',
     'MemoryBudgetError',
     'PathTooLongError',
     'PlanningCancelledError',
@@ -167,6 +168,19 @@ class NoPathError(PlanningError):
     #: The cells planned between, ``(row, col)``, when the message names them.
     start_cell: tuple[int, int] | None = None
     goal_cell: tuple[int, int] | None = None
+
+
+class NoAntArrivedError(NoPathError):
+    """
+    No ant of traditional ACO (``algorithm: aco``) reached the goal; it may be reachable.
+
+    A subclass of :class:`NoPathError` (``aaco_plan`` exits with 3 for both), with
+    its own code: the goal may well be reachable (more ants, iterations or
+    ``max_steps`` may find it; ``aaco`` never fails this way, its guide is an
+    exact path).
+    """
+
+    code = 'no_ant_arrived'
 
 
 class MemoryBudgetError(PlanningError):

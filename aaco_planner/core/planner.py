@@ -45,7 +45,8 @@ from .colony import (ColonyOutcome, make_region, make_region_from_field, padded_
                      run_colony)
 from .config import PlannerConfig, PRESETS
 from .errors import (cell_text, GoalOccupiedError, GoalOutsideMapError, InvalidMapError,
-                     NoPathError, PlanningError, StartOccupiedError, StartOutsideMapError)
+                     NoAntArrivedError, NoPathError, PlanningError,
+                     StartOccupiedError, StartOutsideMapError)
 from .field import cost_to_go, descend
 from .grid import GridMap
 from .heuristics import HEURISTIC_REGISTRY
@@ -680,7 +681,7 @@ class Planner:
         if outcome is not None and outcome.warm_started:
             notes.append('colony warm-started from the cached pheromone')
         if not candidates:
-            raise NoPathError(
+            raise NoAntArrivedError(
                 f'no ant reached the goal cell {_cell_text(ends.goal)} from '
                 f'{_cell_text(ends.start)}: {outcome.stop_reason}')
         t0 = time.perf_counter()

@@ -5,9 +5,10 @@ One planning request in world coordinates, the same for every front end.
 one answer from either:
 
 1. :func:`prepare_map`, once per map and map settings: the memory estimate
-   of the map (refused up front, before the large arrays), the cost layer
-   and the inflation (:func:`.inflation.planning_grid`) and the
-   :class:`~.planner.Planner` that keeps the map's replan cache;
+   of the map (its size checked before the large arrays, its inflated grid's
+   free cells after the inflation), the cost layer and the inflation
+   (:func:`.inflation.planning_grid`) and the :class:`~.planner.Planner` that
+   keeps the map's replan cache;
 2. :func:`plan_request`, once per request: the checks of the two world
    points, the same-cell answer, the memory estimate of the plan, the plan
    and its ends at the exact points (:func:`.endpoints.path_with_exact_ends`)
@@ -126,14 +127,23 @@ class RequestOutcome(NamedTuple):
 
 def _check_memory(grid: GridMap, free_cells: int, config: PlannerConfig | None,
                   budget_mb: float, what: str) -> None:
-    """Raise MemoryBudgetError when a plan on ``grid`` would need more than ``budget_mb``."""
+    """
+    Raise MemoryBudgetError when a plan on ``grid`` would need more than ``budget_mb``.
+
+    ``what`` is ``'map'`` (the planning grid of a map), ``'cells'`` (its
+    cells alone, before inflation: a lower bound) or ``'request'``.
+    """
     estimate = estimate_plan_memory_mb(grid.height, grid.width, free_cells, config)
     if estimate <= budget_mb:
         return
-    if what == 'map':
+    if what == 'cells':
+        message = (f'planning on this {grid.width} x {grid.height} map needs at least '
+                   f'{estimate:.0f} MiB per plan for its cells alone, over '
+                   f'max_planning_memory_mb = {budget_mb:g} MiB')
+    elif what == 'map':
         message = (f'planning on this {grid.width} x {grid.height} map needs an estimated '
-                   f'{estimate:.0f} MiB per plan, over max_planning_memory_mb = '
-                   f'{budget_mb:g} MiB')
+                   f'{estimate:.0f} MiB per plan ({free_cells} free cells after inflation), '
+                   f'over max_planning_memory_mb = {budget_mb:g} MiB')
     else:
         message = (f'this plan needs an estimated {estimate:.0f} MiB on the {grid.width} x '
                    f'{grid.height} map, over max_planning_memory_mb = {budget_mb:g} MiB '
@@ -173,17 +183,21 @@ def prepare_map(raw: GridMap, *, robot_radius_m: float, inflation_radius_m: floa
     ------
     MemoryBudgetError
         When a plan on this map would need more than ``max_planning_memory_mb``
-        (the estimate is in the message and in ``exc.estimate_mb``), checked
-        before the cost layer and the inflation are built; inflation only
-        blocks cells, so the free cells of ``raw`` bound the estimate.
+        (the estimate is in the message and in ``exc.estimate_mb``).  The
+        part of the estimate that the map's size alone decides is checked
+        before the cost layer and the inflation are built (no large array for
+        a map refused by its size); the whole estimate is taken from the free
+        cells of the inflated grid, the grid the plans run on.
     InvalidConfigError
         If a radius or the scaling factor is negative or not finite.
 
     """
-    _check_memory(raw, free_cell_count(raw), config, max_planning_memory_mb, 'map')
+    _check_memory(raw, 0, config, max_planning_memory_mb, 'cells')
     grid = planning_grid(raw, robot_radius_m, inflation_radius_m, cost_scaling_factor)
+    free_cells = free_cell_count(grid)
+    _check_memory(grid, free_cells, config, max_planning_memory_mb, 'map')
     return PreparedMap(raw=raw, grid=grid, planner=Planner(grid, replan_cache_mb, raw_grid=raw),
-                       free_cells=free_cell_count(grid), robot_radius_m=float(robot_radius_m),
+                       free_cells=free_cells, robot_radius_m=float(robot_radius_m),
                        inflation_radius_m=float(inflation_radius_m),
                        cost_scaling_factor=float(cost_scaling_factor))
 

@@ -17,6 +17,7 @@ from diagnostic_msgs.msg import KeyValue
 
 from aaco_planner.core.result import objective_values
 from aaco_planner.core.result import PlanResult
+from aaco_planner.core.settings import MAP_SETTINGS
 from aaco_planner.server.scheduler import SchedulerState
 
 __all__ = ['diagnostic_array', 'plan_level', 'plan_summary', 'plan_values', 'planner_status',
@@ -56,8 +57,15 @@ def plan_level(code: str, has_path: bool) -> bytes:
 
 def plan_values(*, code: str, reason: str, source: str, algorithm: str, time_s: float,
                 wait_s: float, length_m: float, poses: int,
-                result: PlanResult | None) -> dict[str, str]:
-    """Return the key/value pairs of a plan's status (``aaco_planner: plan``), in order."""
+                result: PlanResult | None, map_key: tuple | None = None) -> dict[str, str]:
+    """
+    Return the key/value pairs of a plan's status (``aaco_planner: plan``), in order.
+
+    ``map_key`` is the map settings of the grid the path was planned on (the
+    values of :data:`~aaco_planner.core.settings.MAP_SETTINGS`, in order):
+    they are reported as ``grid_<parameter name>`` (``nan`` without a plan).
+    """
+    grid = dict(zip(MAP_SETTINGS, map_key)) if map_key is not None else {}
     return {
         'status': code,
         'reason': reason,
@@ -77,6 +85,8 @@ def plan_values(*, code: str, reason: str, source: str, algorithm: str, time_s: 
         'source': result.source if result is not None else '',
         'reused': str(bool(result is not None and result.reused)).lower(),
         **{name: _number_text(value) for name, value in objective_values(result).items()},
+        **{f'grid_{name}': _setting_text(grid[name]) if name in grid else 'nan'
+           for name in MAP_SETTINGS},
     }
 
 
@@ -120,6 +130,13 @@ def diagnostic_array(name: str, level: bytes, message: str, hardware_id: str,
     array = DiagnosticArray(status=[status])
     array.header.stamp = stamp
     return array
+
+
+def _setting_text(value) -> str:
+    """Return a map setting as diagnostics give it: ``0.5``, ``65``, ``true``."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    return f'{value:g}' if isinstance(value, float) else str(value)
 
 
 def _number_text(value: float) -> str:

@@ -9,7 +9,10 @@ Interface (names are the defaults of the read-only topic parameters):
   is refused with a logged reason and the previous one stays in use.  Refused:
   an empty ``header.frame_id``; a resolution outside 0.1 mm .. 1 km or corners
   beyond 10 000 km; more than ``max_map_cells``; a map whose planning memory
-  estimate (:mod:`aaco_planner.core.budget`) exceeds ``max_planning_memory_mb``.
+  estimate (:mod:`aaco_planner.core.budget`, from the inflated grid's free cells) exceeds
+  ``max_planning_memory_mb``.  A change of a map parameter re-inflates the map
+  in use; when it cannot be applied, plans are refused with
+  ``map_settings_not_applied`` (never planned on the old grid).
 * ``inflated_map`` (``nav_msgs/OccupancyGrid``, transient local): the grid the
   planner plans on (100 blocked, 0 free).
 * ``initialpose`` and the optional ``pose_topic``
@@ -93,8 +96,8 @@ from aaco_planner.core.errors import PlanningError
 from aaco_planner.core.errors import StartEqualsGoalError
 
 __all__ = ['CODES', 'DIAGNOSTIC_NAME', 'STATUS_DIAGNOSTIC_NAME', 'ParameterError', 'NoMapError',
-           'NoStartError', 'WrongFrameError', 'StartEqualsGoalError', 'InvalidRequestError',
-           'MemoryBudgetError', 'PathTooLongError']
+           'NoStartError', 'WrongFrameError', 'MapSettingsNotAppliedError', 'StartEqualsGoalError',
+           'InvalidRequestError', 'MemoryBudgetError', 'PathTooLongError']
 
 #: ``DiagnosticStatus.name`` of the per-plan diagnostics.
 DIAGNOSTIC_NAME = 'aaco_planner: plan'
@@ -126,6 +129,10 @@ CODES = {
     'cancelled': 'the node is shutting down (SIGINT/SIGTERM)',
     'memory_budget': 'the plan would need more than max_planning_memory_mb (estimate given)',
     'path_too_long': 'the path has more waypoints than max_path_poses',
+    'map_settings_not_applied': 'the map cannot be prepared with the current map parameters '
+                                '(robot_radius, inflation_radius, cost_scaling_factor, '
+                                'occupied_threshold, allow_unknown): the reason says why (e.g. '
+                                'the memory budget); no plan runs on a grid of other settings',
     'no_map': 'no valid map received yet',
     'no_start': 'no start given and none received on the start-pose topics',
     'wrong_frame': 'a pose is not in the map frame (no TF)',
@@ -137,6 +144,8 @@ CODES = {
     'start_occupied': 'the start is blocked and no free cell lies within start_escape',
     'goal_occupied': 'the goal is blocked and no free cell lies within the goal tolerance',
     'no_path': 'start and goal are not connected on the inflated map',
+    'no_ant_arrived': 'algorithm aco only: no ant of the colony reached the goal; the goal may '
+                      'still be reachable (more ants, iterations or max_steps, or aaco)',
     'invalid_config': 'the parameters of the request break a rule (should not happen: the '
                       'node validates every set)',
     'internal_error': 'a bug: logged with its traceback (diagnostics level ERROR)',
@@ -151,6 +160,12 @@ class NoMapError(PlanningError):
     """No valid map has been received yet."""
 
     code = 'no_map'
+
+
+class MapSettingsNotAppliedError(PlanningError):
+    """The map cannot be prepared with the map parameters in force (never a fallback grid)."""
+
+    code = 'map_settings_not_applied'
 
 
 class NoStartError(PlanningError):

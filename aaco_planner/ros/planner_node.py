@@ -53,6 +53,7 @@ from aaco_planner.ros.interface import CODES
 from aaco_planner.ros.interface import DIAGNOSTIC_NAME
 from aaco_planner.ros.interface import GOAL_DEPTH
 from aaco_planner.ros.interface import InvalidRequestError
+from aaco_planner.ros.interface import MapSettingsNotAppliedError
 from aaco_planner.ros.interface import MemoryBudgetError
 from aaco_planner.ros.interface import NoMapError
 from aaco_planner.ros.interface import NoStartError
@@ -65,6 +66,7 @@ from aaco_planner.ros.interface import STATUS_DIAGNOSTIC_NAME
 from aaco_planner.ros.interface import STATUS_PERIOD_S
 from aaco_planner.ros.interface import WrongFrameError
 from aaco_planner.ros.parameter_sets import ParameterPart
+from aaco_planner.core.settings import MAP_SETTINGS
 from aaco_planner.core.settings import PlannerSettings
 from aaco_planner.ros.requests import MapState
 from aaco_planner.ros.requests import PlanningPart
@@ -119,6 +121,8 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
         self._map_state: MapState | None = None
         #: The map state whose first unchanged copy was logged (one line per map, not per copy).
         self._unchanged_map_logged: MapState | None = None
+        #: Why the map in use cannot be prepared with some map settings: (message, key, reason).
+        self._map_refusal: tuple[OccupancyGrid, tuple, str] | None = None
         self._start_pose: PoseStamped | None = None
         self._rebuild_timer = None
         self._last_summary = 'none yet'
@@ -221,7 +225,10 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
         timer, self._rebuild_timer = self._rebuild_timer, None
         if timer is not None:
             self.destroy_timer(timer)
-        self._map_for(self._settings)
+        try:
+            self._map_for(self._settings)
+        except MapSettingsNotAppliedError:
+            pass  # logged by _map_for; the plans with these settings are refused
 
     # ------------------------------------------------------------------
     # Map and poses
@@ -273,18 +280,40 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
         self._publish_inflated(state, time.perf_counter() - started, 'received')
 
     def _map_for(self, settings: PlannerSettings) -> MapState | None:
+        """
+        Return the map in use prepared with ``settings``' map rows (None without a map).
+
+        Raises
+        ------
+        MapSettingsNotAppliedError
+            When the map cannot be prepared with them (e.g. over the memory
+            budget): no plan runs on a grid of other settings.
+
+        """
+        key = settings.map_key()
+        # What the refusal depended on: the map rows and what the memory estimate reads.
+        attempt = (key, settings.max_planning_memory_mb, settings.config.downsample_factor)
         with self._map_lock:
             state = self._map_state
-            if state is None or state.key == settings.map_key():
+            if state is None or state.key == key:
                 return state
+            refusal = self._map_refusal
+            if refusal is not None and refusal[0] is state.msg and refusal[1] == attempt:
+                raise MapSettingsNotAppliedError(refusal[2])
             started = time.perf_counter()
             try:
                 state = self._build_map_state(state.msg, settings)
-            except (InvalidMapError, MemoryBudgetError, ValueError) as exc:
-                self.get_logger().warning(f'cannot rebuild the map with the new settings: '
-                                          f'{exc}; keeping the previous grid')
-                return state
+            except (InvalidMapError, MemoryBudgetError, ValueError, MemoryError) as exc:
+                if isinstance(exc, MemoryError):
+                    exc = 'out of memory while preparing it'
+                reason = (f'the map cannot be prepared with {_map_settings_text(settings)}: '
+                          f'{exc}; plans are refused until the map parameters, the budget or '
+                          'the map change')
+                self._map_refusal = (state.msg, attempt, reason)
+                self.get_logger().warning(reason)
+                raise MapSettingsNotAppliedError(reason) from None
             self._map_state = state
+            self._map_refusal = None
         self._publish_inflated(state, time.perf_counter() - started, 're-inflated')
         return state
 
@@ -344,7 +373,8 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
         values = plan_values(code=outcome.code, reason=outcome.reason, source=source,
                              algorithm=settings.config.algorithm, time_s=outcome.time_s,
                              wait_s=wait_s, length_m=outcome.length_m,
-                             poses=len(outcome.path.poses), result=outcome.result)
+                             poses=len(outcome.path.poses), result=outcome.result,
+                             map_key=outcome.map_key)
         self._diagnostics_pub.publish(diagnostic_array(
             DIAGNOSTIC_NAME, plan_level(outcome.code, outcome.ok), outcome.reason,
             self.get_fully_qualified_name(), values, self.get_clock().now().to_msg()))
@@ -358,6 +388,11 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
         self._diagnostics_pub.publish(diagnostic_array(
             STATUS_DIAGNOSTIC_NAME, level, message, self.get_fully_qualified_name(),
             planner_values(state, self._last_summary), self.get_clock().now().to_msg()))
+
+
+def _map_settings_text(settings: PlannerSettings) -> str:
+    """Return the map rows of ``settings`` as a log line names them."""
+    return ', '.join(f'{name} = {settings.values[name]!r}' for name in MAP_SETTINGS)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -56,6 +56,8 @@ class PlanOutcome(NamedTuple):
     result: PlanResult | None
     time_s: float
     length_m: float
+    #: The map settings of the grid the path was planned on (``MapState.key``; None without).
+    map_key: tuple | None = None
 
     @property
     def ok(self) -> bool:
@@ -231,7 +233,7 @@ class PlanningPart:
             except ValueError as exc:
                 self.get_logger().warning(f'cannot publish the pheromone: {exc}')
         return PlanOutcome(path, answer.code, reason, result, time.perf_counter() - started,
-                           answer.length_m)
+                           answer.length_m, state.key)
 
 
 def _check_orientation(pose: PoseStamped, what: str) -> bool:

@@ -1,0 +1,167 @@
+"""
+Hardening against a hostile client (issue 20): each numbered finding, tested through the node.
+
+The ROS tests start the node in a subprocess on their own ROS domain and talk
+to it only through its interfaces (they run against older versions too):
+
+1. a map parameter the node cannot apply to its map never leads to plans on
+   the old grid: the plans report the grid they ran on, or are refused with
+   ``map_settings_not_applied``;
+2. a budget lowered during a long plan returns the best path found so far;
+4. traditional ACO that finds no path says so with ``no_ant_arrived``;
+5. SIGINT/SIGTERM during start-up end the node with 0, at once, quietly.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+import time
+
+import numpy as np
+import pytest
+
+from aaco_planner import cli
+
+RES = 0.05
+
+
+def _serpentine_rows(size: int = 41) -> list[str]:
+    """Return a Moving AI maze of rows joined by one gap at alternate ends."""
+    rows = []
+    for row in range(size):
+        if row % 2 == 1:
+            gap = size - 2 if (row // 2) % 2 == 0 else 1
+            rows.append(''.join('.' if col == gap else '@' for col in range(size)))
+        else:
+            rows.append('.' * size)
+    return rows
+
+
+# ---------------------------------------------------------------------------
+# Finding 4: a colony that finds no path on a connected map has its own code
+
+
+def test_traditional_aco_without_an_arriving_ant_is_not_no_path(tmp_path, capsys):
+    rows = _serpentine_rows()
+    path = tmp_path / 'maze.map'
+    path.write_text(f'type octile\nheight {len(rows)}\nwidth {len(rows[0])}\nmap\n'
+                    + '\n'.join(rows) + '\n')
+    args = [str(path), '--start', '0', '0', '--goal', '40', '40', '--robot-radius', '0',
+            '--seed', '1', '--json']
+    # The maze is connected: the guided planner finds the way ...
+    assert cli.main(args) == 0
+    capsys.readouterr()
+    # ... while 4 ants of traditional ACO get lost in it.
+    code = cli.main(args + ['--algorithm', 'aco', '--set', 'ant_count=2',
+                            '--set', 'max_iterations=2', '--set', 'stagnation_limit=1'])
+    out = json.loads(capsys.readouterr().out)
+    assert out['code'] == 'no_ant_arrived', out
+    assert 'no ant reached the goal' in out['reason']
+    assert code == cli.EXIT_NO_PATH == 3
+
+
+def test_no_ant_arrived_is_a_listed_code():
+    from aaco_planner.core.errors import NoAntArrivedError
+    from aaco_planner.core.errors import NoPathError
+
+    assert NoAntArrivedError.code == 'no_ant_arrived'
+    assert issubclass(NoAntArrivedError, NoPathError)  # aaco_plan's exit code 3
+    pytest.importorskip('rclpy')
+    from aaco_planner.ros.interface import CODES
+
+    assert 'no_ant_arrived' in CODES and 'no_path' in CODES
+    docs = (Path(__file__).resolve().parents[1] / 'docs' / 'ros.md').read_text()
+    assert '| `no_ant_arrived` |' in docs
+
+
+# ---------------------------------------------------------------------------
+# Finding 1: the grid a plan reports is the grid it ran on
+
+
+def _block_map() -> np.ndarray:
+    """Return a 20 x 20 m map at 5 cm with a 10 x 5 m block in the middle (0 free, 100 wall)."""
+    values = np.zeros((400, 400), np.int8)
+    values[150:250, 100:300] = 100
+    return values
+
+
+def _estimate_mb(values: np.ndarray, radius_m: float) -> float:
+    from aaco_planner.core.budget import estimate_plan_memory_mb
+    from aaco_planner.core.grid import GridMap
+    from aaco_planner.core.inflation import inflate
+
+    grid = inflate(GridMap(values >= 65, RES), radius_m)
+    return estimate_plan_memory_mb(grid.height, grid.width, int((~grid.blocked).sum()))
+
+
+def _clearance_m(path, values: np.ndarray) -> float:
+    """Return the least distance of the Path's poses from an obstacle cell's centre [m]."""
+    from reliability_ros import path_xy
+
+    rows, cols = np.nonzero(values >= 65)
+    centres = np.column_stack([(cols + 0.5) * RES, (rows + 0.5) * RES])
+    points = path_xy(path)
+    return float(min(np.min(np.hypot(*(centres - p).T)) for p in points))
+
+
+def _set(ros, name: str, value) -> bool:
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    params = AsyncParameterClient(ros.node, 'aaco_planner')
+    assert params.wait_for_services(10.0)
+    future = params.set_parameters([Parameter(name, value=value)])
+    deadline = time.monotonic() + 10.0
+    while not future.done() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert future.done(), f'setting {name} got no answer'
+    return future.result().results[0].successful
+
+
+@pytest.mark.ros
+def test_a_radius_the_node_cannot_apply_is_never_planned_on_the_old_grid(tmp_path):
+    pytest.importorskip('rclpy')
+    from reliability_ros import occupancy_msg
+    from reliability_ros import pose
+    from reliability_ros import Session
+
+    values = _block_map()
+    old_mb, raw_mb = _estimate_mb(values, 0.3), _estimate_mb(values, 0.0)
+    new_mb = _estimate_mb(values, 0.5)
+    assert new_mb < old_mb < raw_mb
+    # The issue's case: the plans on the 0.3 m grid fit the budget, the map before inflation
+    # does not; the 0.5 m grid fits it best of all.
+    budget_mb = (old_mb + raw_mb) / 2.0
+    start, goal = pose(2.0, 10.0), pose(18.0, 10.0)  # around the block: the path hugs a corner
+    with Session(tmp_path / 'planner.log', {'algorithm': 'astar', 'robot_radius': 0.3}) as sess:
+        ros = sess.ros
+        ros.publish_and_wait_inflated(occupancy_msg(values, RES))
+        assert _set(ros, 'max_planning_memory_mb', budget_mb)
+        path, diag = ros.make_plan(start, goal)
+        assert diag['status'] == 'success' and 0.25 < _clearance_m(path, values) < 0.4
+
+        # Raised radius: the plans run on the 0.5 m grid and say so, or are refused.
+        assert _set(ros, 'robot_radius', 0.5)
+        path, diag = ros.make_plan(start, goal)
+        if diag['status'] in ('success', 'timeout'):
+            assert _clearance_m(path, values) >= 0.45, \
+                f'a success on a grid that is not the reported 0.5 m one:\n{sess.node.log()}'
+            assert diag.get('grid_robot_radius') == '0.5', diag
+        else:
+            assert not path.poses and diag['status'] == 'map_settings_not_applied', diag
+
+        # Lowered radius over the budget: more free cells than it allows: refused, by name,
+        # never answered on the 0.5 m grid.
+        assert _set(ros, 'max_planning_memory_mb', (new_mb + old_mb) / 2.0)
+        assert _set(ros, 'robot_radius', 0.0)
+        path, diag = ros.make_plan(start, goal)
+        assert not path.poses, 'planned on a grid other than robot_radius = 0'
+        assert diag['status'] == 'map_settings_not_applied', diag
+        assert 'robot_radius = 0.0' in diag['reason'] and 'max_planning_memory_mb' in \
+            diag['reason'], diag['reason']
+        # Back to a radius that fits: planned again, on that grid.
+        assert _set(ros, 'robot_radius', 0.5)
+        path, diag = ros.make_plan(start, goal)
+        assert diag['status'] == 'success' and diag.get('grid_robot_radius') == '0.5', diag
+        assert _clearance_m(path, values) >= 0.45
