@@ -165,3 +165,67 @@ def test_a_radius_the_node_cannot_apply_is_never_planned_on_the_old_grid(tmp_pat
         path, diag = ros.make_plan(start, goal)
         assert diag['status'] == 'success' and diag.get('grid_robot_radius') == '0.5', diag
         assert _clearance_m(path, values) >= 0.45
+
+
+# ---------------------------------------------------------------------------
+# Finding 2: a budget lowered during a plan returns the best path so far
+
+#: A colony that never stops by itself: only max_planning_time ends it.
+SLOW = {'max_iterations': 10000, 'stagnation_limit': 0, 'ant_count': 200, 'seed': 1}
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('lowered_at_s', [1.0, 2.0])
+def test_a_budget_lowered_below_the_time_spent_returns_the_best_path_so_far(tmp_path,
+                                                                           lowered_at_s):
+    pytest.importorskip('rclpy')
+    from reliability_ros import occupancy_msg
+    from reliability_ros import pose
+    from reliability_ros import Session
+
+    with Session(tmp_path / 'planner.log', {**SLOW, 'max_planning_time': 0.0}) as sess:
+        ros = sess.ros
+        ros.publish_and_wait_inflated(occupancy_msg(np.zeros((100, 100), np.int8), 0.1))
+        before = ros.count('diagnostics')
+        future = ros.make_plan_async(pose(0.55, 5.05), pose(9.55, 5.05))
+        time.sleep(lowered_at_s)
+        assert not future.done()  # no budget: 10000 iterations of 200 ants take minutes
+        # 0.5 s ran out long ago: the colony stops at its next look with the guide or better.
+        assert _set(ros, 'max_planning_time', 0.5)
+        path = ros.wait_future(future, 20.0).plan
+        assert ros.wait_until(lambda: ros.count('diagnostics') > before, 5.0)
+        with ros.lock:
+            diag = ros.diagnostics[before]
+        assert len(path.poses) > 0, f'an empty answer: {diag}'
+        assert diag['status'] == 'timeout' and 'did not stop' not in diag['reason'], diag
+
+
+def test_the_watchdog_grace_counts_from_the_moment_the_budget_was_lowered():
+    pytest.importorskip('aaco_planner.server.scheduler')
+    from aaco_planner.server.scheduler import MAKE_PLAN
+    from aaco_planner.server.scheduler import Request
+    from aaco_planner.server.scheduler import Scheduler
+
+    now, budget = [100.0], [0.0]
+    failures = []
+
+    def fail(request, code, reason, since):
+        failures.append(code)
+        return type('Outcome', (), {'code': code})()
+
+    scheduler = Scheduler(lambda r, s: None, lambda r, o: None, fail, workers=1, max_queued=1,
+                          budget_s=lambda: budget[0], grace_s=0.3, clock=lambda: now[0])
+    request = Request(MAKE_PLAN)
+    request.started = 100.0
+    for _ in range(15):  # 1.5 s of looks without a budget
+        now[0] += 0.1
+        scheduler.check_overrun(request)
+    budget[0] = 0.5  # ran out 1 s ago
+    now[0] += 0.05
+    scheduler.check_overrun(request)
+    now[0] += 0.2
+    scheduler.check_overrun(request)
+    assert failures == [] and not request.done.is_set()  # the plan has its grace
+    now[0] += 0.1
+    scheduler.check_overrun(request)
+    assert failures == ['timeout'] and request.done.is_set()

@@ -291,7 +291,12 @@ def test_no_watchdog_without_a_budget_or_before_the_plan_starts(harness):
     budget[0] = 1.0
     h.scheduler.check_overrun(queued)  # not started: waiting is not planning
     assert not running.done.is_set() and not queued.done.is_set()
-    h.scheduler.check_overrun(running)  # a budget set now applies to the running plan
+    # A budget set now applies to the running plan, with the grace counted from now (issue
+    # 20: the plan gets the time to return its best path so far).
+    h.scheduler.check_overrun(running)
+    assert not running.done.is_set()
+    clock.now += 0.35
+    h.scheduler.check_overrun(running)
     assert h.outcome(running).code == 'timeout'
 
 

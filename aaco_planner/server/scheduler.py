@@ -29,7 +29,8 @@ Rules (the README's "Fleet" and "Shutdown"):
   time (their late results are dropped);
 * the watchdog of :meth:`Scheduler.call` answers ``timeout`` when a plan
   overruns ``budget_s()`` by more than ``grace_s`` (a stage that does not poll
-  the stop flag); the late result is dropped;
+  the stop flag), counted from the moment the budget ran out or was lowered
+  below the time already spent; the late result is dropped;
 * answers of :meth:`Scheduler.call` leave at least ``reply_spacing_s`` apart.
 """
 
@@ -87,6 +88,8 @@ class Request:
     cancel_code: str | None = None
     outcome: Any = None
     snapshot: Any = None
+    #: The watchdog's last look at which the plan was within its budget [s] (None before).
+    within_budget_at: float | None = None
     done: threading.Event = field(default_factory=threading.Event, repr=False)
 
 
@@ -248,12 +251,24 @@ class Scheduler:
                 self._open_calls -= 1
 
     def check_overrun(self, request: Request) -> None:
-        """Answer ``request`` with ``timeout`` if it overran its budget by more than the grace."""
+        """
+        Answer ``request`` with ``timeout`` if it overran its budget by more than the grace.
+
+        The grace counts from the moment the budget ran out: its end, or, for
+        a budget lowered below the time the plan has already run, the last
+        look that found the plan within its budget (about when it was
+        lowered).  The plan gets the grace to return its best path so far.
+        """
         started = request.started
-        budget = self._budget_s()
-        if started is None or budget <= 0.0 or request.done.is_set():
+        if started is None or request.done.is_set():
             return
-        if self._clock() - started - budget <= self.grace_s:
+        budget = self._budget_s()
+        now = self._clock()
+        if budget <= 0.0 or now - started <= budget:
+            request.within_budget_at = now
+            return
+        ran_out = max(started + budget, request.within_budget_at or started)
+        if now - ran_out <= self.grace_s:
             return
         # A stage that does not poll the stop flag: the caller is answered now, the worker
         # stops at its next poll and its late result is dropped.
