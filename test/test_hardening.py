@@ -176,8 +176,8 @@ SLOW = {'max_iterations': 10000, 'stagnation_limit': 0, 'ant_count': 200, 'seed'
 
 @pytest.mark.ros
 @pytest.mark.parametrize('lowered_at_s', [1.0, 2.0])
-def test_a_budget_lowered_below_the_time_spent_returns_the_best_path_so_far(tmp_path,
-                                                                           lowered_at_s):
+def test_a_budget_lowered_below_the_time_spent_returns_the_best_path_so_far(
+        tmp_path, lowered_at_s):
     pytest.importorskip('rclpy')
     from reliability_ros import occupancy_msg
     from reliability_ros import pose
@@ -229,3 +229,98 @@ def test_the_watchdog_grace_counts_from_the_moment_the_budget_was_lowered():
     now[0] += 0.1
     scheduler.check_overrun(request)
     assert failures == ['timeout'] and request.done.is_set()
+
+
+# ---------------------------------------------------------------------------
+# Finding 5: SIGINT and SIGTERM at any moment of the start-up
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Tell whether process ``pid`` has a handler for SIGTERM (``SigCgt`` of /proc)."""
+    import signal
+
+    try:
+        with open(f'/proc/{pid}/status', encoding='ascii') as handle:
+            for line in handle:
+                if line.startswith('SigCgt:'):
+                    return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    except OSError:
+        pass
+    return False
+
+
+def _signal_during_start_up(tmp_path, sig, at_s: float, cold: bool) -> tuple[int, float, str]:
+    """
+    Start the node, signal it ``at_s`` after the start; return (exit code, exit delay, log).
+
+    ``at_s`` None: as soon as the program has its handler (the interpreter's own start-up,
+    before the package's first line runs, is not the program's).
+    """
+    import os
+    import subprocess
+
+    pytest.importorskip('rclpy')
+    from reliability_ros import planner_command
+    from reliability_ros import ros_env
+
+    from aaco_planner.ros.domains import fresh_domain_id
+    from aaco_planner.ros.domains import release_domain_id
+
+    domain_id = fresh_domain_id(lease=True)
+    env = ros_env(domain_id)
+    if cold:
+        env['NUMBA_CACHE_DIR'] = str(tmp_path / 'numba-cache')  # nothing compiled yet
+    log_path = tmp_path / 'planner.log'
+    try:
+        with open(log_path, 'wb') as log:
+            proc = subprocess.Popen(planner_command(), stdout=log, stderr=subprocess.STDOUT,
+                                    env=env, start_new_session=True)
+            started = time.monotonic()
+            if at_s is None:
+                while not _catches_sigterm(proc.pid) and proc.poll() is None \
+                        and time.monotonic() - started < 10.0:
+                    time.sleep(0.002)
+                assert _catches_sigterm(proc.pid), 'the program never took SIGTERM'
+            else:
+                time.sleep(max(0.0, started + at_s - time.monotonic()))
+            assert proc.poll() is None, 'the node ended before the signal'
+            proc.send_signal(sig)
+            signalled = time.monotonic()
+            try:
+                code = proc.wait(timeout=20.0)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, 9)
+                proc.wait()
+                code = None
+            delay_s = time.monotonic() - signalled
+    finally:
+        release_domain_id(domain_id)
+    return code, delay_s, log_path.read_text(errors='replace')
+
+
+def _assert_quiet_exit(code, delay_s, log, limit_s: float = 1.5) -> None:
+    assert code == 0, f'exit code {code}:\n{log}'
+    assert delay_s < limit_s, f'{delay_s:.2f} s after the signal:\n{log}'
+    assert 'Traceback' not in log and 'KeyboardInterrupt' not in log, log
+    assert 'ready' not in log, f'logged as ready after the signal:\n{log}'
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('sig_name', ['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('at_s', [None, 0.5])
+def test_a_signal_early_in_the_start_up_ends_the_node_at_once(tmp_path, sig_name, at_s):
+    import signal
+
+    _assert_quiet_exit(*_signal_during_start_up(tmp_path, getattr(signal, sig_name), at_s,
+                                                cold=True))
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize('sig_name', ['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('at_s', [None, 1.0, 2.0, 5.0])
+def test_a_signal_during_the_kernels_compile_ends_the_node_at_once(tmp_path, sig_name, at_s):
+    import signal
+
+    _assert_quiet_exit(*_signal_during_start_up(tmp_path, getattr(signal, sig_name), at_s,
+                                                cold=True))

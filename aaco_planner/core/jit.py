@@ -31,7 +31,7 @@ import time
 from typing import Callable
 import warnings
 
-__all__ = ['CACHE_DIR', 'kernel', 'register_warm_up', 'warm_up', 'is_warm']
+__all__ = ['CACHE_DIR', 'kernel', 'register_warm_up', 'warm_up', 'is_warm', 'stop_helper']
 
 
 def _writable_cache_dir() -> str | None:
@@ -72,6 +72,8 @@ _warm_lock = threading.Lock()
 _warm = False
 #: Whether the warm-up of this process had a helper compile part of it.
 _helper_used = False
+#: The helper process while it compiles (see :func:`stop_helper`).
+_running_helper: subprocess.Popen | None = None
 
 
 def kernel(function=None, **options):
@@ -150,7 +152,7 @@ def warm_up() -> float:
     Safe to call from several threads and more than once (later calls return
     at once).  Importing the core's planner registers every kernel it uses.
     """
-    global _warm, _helper_used
+    global _warm, _helper_used, _running_helper
     started = time.perf_counter()
     with _warm_lock:
         if not _warm:
@@ -166,6 +168,7 @@ def warm_up() -> float:
                 if index == 0 and time.perf_counter() - begun > _COLD_FIRST_S:
                     helper = _start_helper([_name(f) for f in functions[1:]
                                             if _name(f) in _HELPER_WARM_UPS])
+                    _running_helper = helper
             if helper is not None:
                 _helper_used = True
                 try:
@@ -174,6 +177,7 @@ def warm_up() -> float:
                     helper.kill()
                     helper.wait()
                     code = f'none: stopped after {_HELPER_TIMEOUT_S:g} s'
+                _running_helper = None
                 if code != 0:
                     warnings.warn(f'aaco_planner: the warm-up helper process failed (exit '
                                   f'code {code}); its kernels are compiled in this process',
@@ -183,6 +187,16 @@ def warm_up() -> float:
                 function()
             _warm = True
     return time.perf_counter() - started
+
+
+def stop_helper() -> None:
+    """Kill the warm-up's helper process if it runs (the program is ending mid-warm-up)."""
+    helper = _running_helper
+    if helper is not None and helper.poll() is None:
+        try:
+            helper.kill()
+        except OSError:
+            pass
 
 
 def is_warm() -> bool:

@@ -1,7 +1,7 @@
 """
 The node's planning part: a received map made ready, one request checked and planned.
 
-:class:`PlanningPart` is a base of :class:`~aaco_planner.ros.planner_node.AacoPlannerNode`
+:class:`PlanningPart` is a base of :class:`~aaco_planner.ros.node.AacoPlannerNode`
 (it uses the node's map subscription, start pose, publishers, clock and
 logger); it holds the two steps the core's request path replaces: preparing a
 map (:meth:`PlanningPart._build_map_state`) and planning one request on it
