@@ -324,3 +324,48 @@ def test_a_signal_during_the_kernels_compile_ends_the_node_at_once(tmp_path, sig
 
     _assert_quiet_exit(*_signal_during_start_up(tmp_path, getattr(signal, sig_name), at_s,
                                                 cold=True))
+
+
+# ---------------------------------------------------------------------------
+# Also seen: readable numbers in reasons, namespaced diagnostics
+
+
+def test_a_goal_at_1e300_is_named_in_a_few_digits():
+    from aaco_planner.core.config import PlannerConfig
+    from aaco_planner.core.errors import GoalOutsideMapError
+    from aaco_planner.core.grid import GridMap
+    from aaco_planner.core.request import plan_request
+    from aaco_planner.core.request import prepare_map
+
+    prepared = prepare_map(GridMap(np.zeros((10, 10), bool), 0.1), robot_radius_m=0.0)
+    with pytest.raises(GoalOutsideMapError) as info:
+        plan_request(prepared, (0.55, 0.55), (1e300, -2.5), PlannerConfig())
+    assert str(info.value) == ('goal (1e+300, -2.500) m is outside the map '
+                               '(x 0.000..1.000 m, y 0.000..1.000 m)')
+
+
+@pytest.mark.ros
+def test_diagnostics_names_carry_the_namespace(tmp_path):
+    pytest.importorskip('rclpy')
+    from diagnostic_msgs.msg import DiagnosticArray
+    from reliability_ros import PlannerProcess
+    from reliability_ros import RosSide
+
+    from aaco_planner.ros.domains import fresh_domain_id
+    from aaco_planner.ros.domains import release_domain_id
+
+    domain_id = fresh_domain_id(lease=True)
+    node = PlannerProcess(tmp_path / 'planner.log', domain_id, {'algorithm': 'astar'},
+                          ['-r', '__ns:=/robot1'])
+    ros = RosSide(domain_id)
+    names = set()
+    ros.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                 lambda msg: names.update(s.name for s in msg.status), 10)
+    try:
+        node.wait_ready()
+        assert ros.wait_until(lambda: names, 10.0), 'no /diagnostics from the node'
+        assert names == {'robot1/aaco_planner: planner'}, names
+    finally:
+        node.stop()
+        ros.close()
+        release_domain_id(domain_id)

@@ -177,7 +177,9 @@ def test_points_that_are_not_two_finite_numbers_are_invalid_requests(prepared, p
 @pytest.mark.parametrize('point', [(-1.01, 2.5), (2.0, 1.99), (5.0, 5.0), (1.0, 8.0),
                                    (100.0, 100.0), (1e308, 3.0), (2.0, -1e308)])
 def test_points_outside_the_map_name_the_point_and_the_extent(prepared, point):
-    text = f'({point[0]:.3f}, {point[1]:.3f}) m is outside the map ' \
+    # Issue 20: a huge coordinate in 7 digits, not 300.
+    shown = [f'{v:.3f}' if abs(v) < 1e6 else f'{v:.7g}' for v in point]
+    text = f'({shown[0]}, {shown[1]}) m is outside the map ' \
            f'(x -1.000..5.000 m, y 2.000..8.000 m)'
     with pytest.raises(StartOutsideMapError) as info:
         plan_request(prepared, point, FREE_B, CONFIG)

@@ -38,12 +38,26 @@ from .planner import Planner
 from .result import PlanResult, STATUS_SUCCESS
 
 __all__ = ['PreparedMap', 'RequestOutcome', 'prepare_map', 'plan_request', 'bounds_text',
+           'metres_text',
            'free_cell_count', 'SAME_POINT_M', 'SAME_CELL_REASON']
 
 #: Start and goal closer than this are the same point [m].
 SAME_POINT_M = 1e-6
 #: The reason of the straight answer between two points of one free cell.
 SAME_CELL_REASON = 'start and goal lie in the same free cell'
+
+
+def metres_text(value_m: float) -> str:
+    """
+    Return a coordinate as a message prints it: three decimals, or 7 digits when huge.
+
+    Examples
+    --------
+    >>> metres_text(2.5), metres_text(-1e300), metres_text(123456789.0)
+    ('2.500', '-1e+300', '1.234568e+08')
+
+    """
+    return f'{value_m:.3f}' if abs(value_m) < 1e6 else f'{value_m:.7g}'
 
 
 def bounds_text(grid: GridMap) -> str:
@@ -58,7 +72,8 @@ def bounds_text(grid: GridMap) -> str:
     """
     x_max = grid.origin_x_m + grid.width * grid.resolution_m
     y_max = grid.origin_y_m + grid.height * grid.resolution_m
-    return f'x {grid.origin_x_m:.3f}..{x_max:.3f} m, y {grid.origin_y_m:.3f}..{y_max:.3f} m'
+    return (f'x {metres_text(grid.origin_x_m)}..{metres_text(x_max)} m, '
+            f'y {metres_text(grid.origin_y_m)}..{metres_text(y_max)} m')
 
 
 def free_cell_count(grid: GridMap) -> int:
@@ -273,10 +288,12 @@ def plan_request(prepared: PreparedMap, start_xy: Sequence[float], goal_xy: Sequ
     start_cell = grid.world_to_cell(*start)
     goal_cell = grid.world_to_cell(*goal)
     if not grid.contains(*start_cell):
-        raise StartOutsideMapError(f'start ({start[0]:.3f}, {start[1]:.3f}) m is outside the '
+        raise StartOutsideMapError(f'start ({metres_text(start[0])}, {metres_text(start[1])}) m '
+                                   'is outside the '
                                    f'map ({prepared.bounds_text()})', point_xy_m=start)
     if not grid.contains(*goal_cell):
-        raise GoalOutsideMapError(f'goal ({goal[0]:.3f}, {goal[1]:.3f}) m is outside the '
+        raise GoalOutsideMapError(f'goal ({metres_text(goal[0])}, {metres_text(goal[1])}) m '
+                                  'is outside the '
                                   f'map ({prepared.bounds_text()})', point_xy_m=goal)
     if math.dist(start, goal) <= SAME_POINT_M:
         raise StartEqualsGoalError(f'start and goal are the same point ({goal[0]:.3f}, '

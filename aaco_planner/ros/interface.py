@@ -31,7 +31,8 @@ Interface (names are the defaults of the read-only topic parameters):
   Service requests are never superseded.
 * ``plan`` (``nav_msgs/Path``, reliable, transient local, depth 1).
 * ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``): after every answer a
-  status ``aaco_planner: plan`` (level OK, WARN for a timeout or a refused
+  status ``aaco_planner: plan`` (``robot1/aaco_planner: plan`` in namespace
+  ``/robot1``: the node's fully qualified name) (level OK, WARN for a timeout or a refused
   request, ERROR only for an internal error) with status, reason, planning
   time, length, iterations, dead ants; and at 1 Hz a status
   ``aaco_planner: planner`` with queue_length, busy_workers, workers,
@@ -95,14 +96,33 @@ from aaco_planner.core.errors import PathTooLongError
 from aaco_planner.core.errors import PlanningError
 from aaco_planner.core.errors import StartEqualsGoalError
 
-__all__ = ['CODES', 'DIAGNOSTIC_NAME', 'STATUS_DIAGNOSTIC_NAME', 'ParameterError', 'NoMapError',
+__all__ = ['CODES', 'DIAGNOSTIC_NAME', 'STATUS_DIAGNOSTIC_NAME', 'diagnostic_name',
+           'ParameterError', 'NoMapError',
            'NoStartError', 'WrongFrameError', 'MapSettingsNotAppliedError', 'StartEqualsGoalError',
            'InvalidRequestError', 'MemoryBudgetError', 'PathTooLongError']
 
-#: ``DiagnosticStatus.name`` of the per-plan diagnostics.
+#: ``DiagnosticStatus.name`` of the per-plan diagnostics (of a node ``/aaco_planner``; see
+#: :func:`diagnostic_name`).
 DIAGNOSTIC_NAME = 'aaco_planner: plan'
-#: ``DiagnosticStatus.name`` of the planner's state, published at 1 Hz.
+#: ``DiagnosticStatus.name`` of the planner's state, published at 1 Hz (likewise).
 STATUS_DIAGNOSTIC_NAME = 'aaco_planner: planner'
+
+
+def diagnostic_name(fully_qualified_name: str, status: str) -> str:
+    """
+    Return the name of a ``/diagnostics`` status of the node: ``<namespace/node>: <status>``.
+
+    Examples
+    --------
+    >>> diagnostic_name('/aaco_planner', 'plan') == DIAGNOSTIC_NAME
+    True
+    >>> diagnostic_name('/robot1/aaco_planner', 'planner')
+    'robot1/aaco_planner: planner'
+
+    """
+    return f'{fully_qualified_name.lstrip("/")}: {status}'
+
+
 #: How often the planner's state goes out on /diagnostics [s].
 STATUS_PERIOD_S = 1.0
 #: Depth of the make_plan service queue: deeper than any burst the queue refuses.

@@ -55,6 +55,7 @@ from aaco_planner.ros.diagnostics import planner_status
 from aaco_planner.ros.diagnostics import planner_values
 from aaco_planner.ros.interface import CODES
 from aaco_planner.ros.interface import DIAGNOSTIC_NAME
+from aaco_planner.ros.interface import diagnostic_name
 from aaco_planner.ros.interface import GOAL_DEPTH
 from aaco_planner.ros.interface import InvalidRequestError
 from aaco_planner.ros.interface import MapSettingsNotAppliedError
@@ -386,7 +387,8 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
                              poses=len(outcome.path.poses), result=outcome.result,
                              map_key=outcome.map_key)
         self._diagnostics_pub.publish(diagnostic_array(
-            DIAGNOSTIC_NAME, plan_level(outcome.code, outcome.ok), outcome.reason,
+            diagnostic_name(self.get_fully_qualified_name(), 'plan'),
+            plan_level(outcome.code, outcome.ok), outcome.reason,
             self.get_fully_qualified_name(), values, self.get_clock().now().to_msg()))
 
     def _publish_status(self) -> None:
@@ -396,7 +398,8 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
         state = self._scheduler.state()
         level, message = planner_status(state, self._map_state is not None)
         self._diagnostics_pub.publish(diagnostic_array(
-            STATUS_DIAGNOSTIC_NAME, level, message, self.get_fully_qualified_name(),
+            diagnostic_name(self.get_fully_qualified_name(), 'planner'), level, message,
+            self.get_fully_qualified_name(),
             planner_values(state, self._last_summary), self.get_clock().now().to_msg()))
 
 

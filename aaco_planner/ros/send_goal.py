@@ -94,7 +94,8 @@ class _Client(Node):
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
-            if status.name == _DIAGNOSTIC_NAME:
+            # A namespaced planner (/robot1) names it 'robot1/aaco_planner: plan'.
+            if status.name == _DIAGNOSTIC_NAME or status.name.endswith('/' + _DIAGNOSTIC_NAME):
                 self.diagnostics = {kv.key: kv.value for kv in status.values}
                 self.diagnostics_count += 1
 
