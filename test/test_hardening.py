@@ -369,3 +369,69 @@ def test_diagnostics_names_carry_the_namespace(tmp_path):
         node.stop()
         ros.close()
         release_domain_id(domain_id)
+
+
+# ---------------------------------------------------------------------------
+# Finding 3: a burst of stock (default-QoS, depth 10) clients loses no answer
+
+_BURST_CLIENT = r'''
+import sys, time, json
+import rclpy
+from nav_msgs.srv import GetPlan
+pairs, go, out = json.loads(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
+rclpy.init()
+node = rclpy.create_node('burst_client_' + out.rsplit('-', 1)[-1].split('.')[0])
+client = node.create_client(GetPlan, 'make_plan')  # rclpy's default QoS: depth 10
+assert client.wait_for_service(timeout_sec=60.0)
+while time.time() < go:
+    time.sleep(0.005)
+futures = []
+for (sx, sy), (gx, gy) in pairs:
+    request = GetPlan.Request()
+    for msg, (x, y) in ((request.start, (sx, sy)), (request.goal, (gx, gy))):
+        msg.header.frame_id = 'map'
+        msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+        msg.pose.orientation.w = 1.0
+    futures.append(client.call_async(request))
+deadline = time.monotonic() + 120.0
+while not all(f.done() for f in futures) and time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.05)
+open(out, 'w').write(json.dumps([f.done() for f in futures]))
+'''
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_burst_of_default_qos_clients_loses_no_answer(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    pytest.importorskip('rclpy')
+    from reliability_ros import ros_env
+    from reliability_ros import Session
+    from test_load import _pairs
+    from test_load import _warehouse
+
+    msg, grid = _warehouse()
+    script = tmp_path / 'client.py'
+    script.write_text(_BURST_CLIENT)
+    clients, calls = 20, 10
+    with Session(tmp_path / 'planner.log') as sess:
+        sess.ros.publish_and_wait_inflated(msg, timeout_s=60.0)
+        go = time.time() + 15.0  # every client up and matched first
+        procs, outs = [], []
+        for index in range(clients):
+            out = tmp_path / f'answers-{index}.json'
+            pairs = _pairs(grid, calls, seed=index, min_fraction=0.3)
+            procs.append(subprocess.Popen(
+                [sys.executable, str(script), json.dumps(pairs), str(go), str(out)],
+                env=ros_env(sess.domain_id), stdout=subprocess.DEVNULL,
+                stderr=subprocess.STDOUT))
+            outs.append(out)
+        for proc in procs:
+            proc.wait(timeout=240.0)
+        answered = [json.loads(out.read_text()) if out.exists() else [False] * calls
+                    for out in outs]
+    lost = sum(not done for client in answered for done in client)
+    assert lost == 0, f'{lost} of {clients * calls} answers never arrived: {answered}'

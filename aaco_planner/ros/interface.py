@@ -132,6 +132,11 @@ OVERRUN_GRACE_S = 0.3
 #: Least time between two make_plan answers [s] (see the scheduler's reply pacing): at most
 #: 100 answers per second, far above what the planner serves.
 REPLY_SPACING_S = 0.01
+#: Least time between two make_plan answers per client of the service (or waiting call) [s]:
+#: every client's reply reader takes every answer (Fast DDS), so with 20 clients the answers
+#: leave 0.1 s apart, 10 of them (a default reader's depth) in 1 s: time for a client starved
+#: of CPU by the 20 others and the planning workers to take its own.
+REPLY_SPACING_PER_CALL_S = 0.005
 #: Depth of the goal_pose subscription (each goal is taken at once; the newest supersedes).
 GOAL_DEPTH = 100
 #: On SIGINT/SIGTERM: how long running plans get to stop before their callers are answered

@@ -65,6 +65,7 @@ from aaco_planner.ros.interface import NoStartError
 from aaco_planner.ros.interface import OVERRUN_GRACE_S
 from aaco_planner.ros.interface import ParameterError
 from aaco_planner.ros.interface import PathTooLongError
+from aaco_planner.ros.interface import REPLY_SPACING_PER_CALL_S
 from aaco_planner.ros.interface import REPLY_SPACING_S
 from aaco_planner.ros.interface import SERVICE_DEPTH
 from aaco_planner.ros.interface import STATUS_DIAGNOSTIC_NAME
@@ -147,6 +148,8 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
             workers=int(values['planner_threads']) or (os.cpu_count() or 1),
             max_queued=int(values['max_queued_plans']), budget_s=self._current_budget_s,
             grace_s=OVERRUN_GRACE_S, reply_spacing_s=REPLY_SPACING_S,
+            reply_spacing_per_call_s=REPLY_SPACING_PER_CALL_S,
+            reply_readers=self._make_plan_clients,
             after_plan=allocator.release_memory)
         self.context.on_shutdown(self.cancel_all)
         self._create_interfaces()
@@ -202,6 +205,11 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
             f'robot_radius {self._settings.robot_radius_m} m; {self._scheduler.workers} planning '
             f'workers, up to {self._scheduler.max_queued} requests queued; kernels loaded in '
             f'{self._kernels_s:.2f} s')
+
+    def _make_plan_clients(self) -> int:
+        """Return how many clients of make_plan the graph shows (each reads every answer)."""
+        service = getattr(self, '_service', None)
+        return self.count_clients(service.srv_name) if service is not None else 0
 
     def executor_threads(self) -> int:
         """Return the executor threads the node needs: one per waiting call, plus spares."""

@@ -31,7 +31,8 @@ Rules (the README's "Fleet" and "Shutdown"):
   overruns ``budget_s()`` by more than ``grace_s`` (a stage that does not poll
   the stop flag), counted from the moment the budget ran out or was lowered
   below the time already spent; the late result is dropped;
-* answers of :meth:`Scheduler.call` leave at least ``reply_spacing_s`` apart.
+* answers of :meth:`Scheduler.call` leave at least ``reply_spacing_s`` apart,
+  and ``reply_spacing_per_call_s`` per open call when that is longer.
 """
 
 from __future__ import annotations
@@ -132,6 +133,13 @@ class Scheduler:
         with ``timeout`` [s].
     reply_spacing_s : float, optional
         Least time between two answers of :meth:`call` [s].
+    reply_spacing_per_call_s : float, optional
+        Least time between two answers per caller [s]: with many callers
+        the spacing grows (see :meth:`reply_spacing_now_s`).
+    reply_readers : callable, optional
+        Returns how many clients read the answers (e.g. the service's
+        clients); the callers are counted as the larger of it and the open
+        calls.
     after_plan : callable, optional
         Called on the worker after each plan is answered (e.g. give memory
         back to the system).
@@ -147,7 +155,9 @@ class Scheduler:
                  fail: Callable[[Request, str, str, float], Any], *,
                  workers: int, max_queued: int,
                  budget_s: Callable[[], float] = lambda: 0.0, grace_s: float = 0.3,
-                 reply_spacing_s: float = 0.0, after_plan: Callable[[], None] | None = None,
+                 reply_spacing_s: float = 0.0, reply_spacing_per_call_s: float = 0.0,
+                 reply_readers: Callable[[], int] | None = None,
+                 after_plan: Callable[[], None] | None = None,
                  clock: Callable[[], float] = time.perf_counter,
                  sleep: Callable[[float], None] = time.sleep) -> None:
         if workers < 1:
@@ -158,6 +168,8 @@ class Scheduler:
         self._budget_s, self._after_plan = budget_s, after_plan
         self.workers, self.max_queued = workers, max_queued
         self.grace_s, self.reply_spacing_s = grace_s, reply_spacing_s
+        self.reply_spacing_per_call_s = reply_spacing_per_call_s
+        self._reply_readers = reply_readers
         self._clock, self._sleep = clock, sleep
         self._queue: list[Request] = []
         self._running: set[Request] = set()
@@ -278,13 +290,33 @@ class Scheduler:
             f'not stop within {self.grace_s:g} s (a stage that does not poll the stop flag); '
             'answered without it', started))
 
+    def reply_spacing_now_s(self) -> float:
+        """
+        Return the least time before the next answer of :meth:`call` [s].
+
+        ``reply_spacing_s``, or ``reply_spacing_per_call_s`` for each caller
+        (the open calls or the reply readers, whichever are more), whichever
+        is longer: the more callers, the more readers take every answer and
+        the longer each may take to drain.
+        """
+        with self._answer_lock:
+            callers = self._open_calls
+        if self._reply_readers is not None and self.reply_spacing_per_call_s > 0.0:
+            try:
+                callers = max(callers, int(self._reply_readers()))
+            except Exception:  # noqa: B902 - pacing must not fail an answer
+                _log.exception('counting the reply readers failed')
+        return max(self.reply_spacing_s, self.reply_spacing_per_call_s * callers)
+
     def _pace_reply(self) -> None:
-        # Every client's response reader receives every response (and drops the others'):
-        # a burst of answers can overflow a default-depth (10) reader before its client takes
-        # its own.  Spacing the answers lets the clients drain their readers.
+        # Every client's response reader receives every response and drops the others'
+        # (measured with a minimal rclpy server on Fast DDS: a default-depth client that has
+        # not taken its answer loses it once 10 other answers have arrived). A burst of
+        # answers can overflow a default-depth (10) reader before its client takes its own:
+        # spacing the answers, more with more callers, lets the clients drain their readers.
         with self._reply_lock:
             if self._last_reply is not None:
-                wait = self._last_reply + self.reply_spacing_s - self._clock()
+                wait = self._last_reply + self.reply_spacing_now_s() - self._clock()
                 if wait > 0.0:
                     self._sleep(wait)
             self._last_reply = self._clock()
