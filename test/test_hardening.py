@@ -435,3 +435,23 @@ def test_a_burst_of_default_qos_clients_loses_no_answer(tmp_path):
                     for out in outs]
     lost = sum(not done for client in answered for done in client)
     assert lost == 0, f'{lost} of {clients * calls} answers never arrived: {answered}'
+
+
+@pytest.mark.ros
+def test_a_huge_map_is_refused_before_it_is_converted(tmp_path):
+    # Also seen: an all-free 8000 x 8000 map (estimate 6,470 MiB) took the node from 208 MB
+    # to a peak of 1,660 MB before being refused; the message alone is 61 MiB.
+    pytest.importorskip('rclpy')
+    from reliability_ros import occupancy_msg
+    from reliability_ros import Session
+    from reliability_ros import vm_kib
+
+    with Session(tmp_path / 'planner.log') as sess:
+        ros = sess.ros
+        ros.publish_and_wait_inflated(occupancy_msg(np.zeros((50, 50), np.int8), 0.1))
+        peak_before_mb = vm_kib(sess.node.pid, 'VmHWM') / 1024
+        mark = sess.log_mark()
+        ros.publish_map(occupancy_msg(np.zeros((8000, 8000), np.int8), 0.05))
+        assert sess.node.wait_for_log('refused map', 120.0, after=mark), sess.node.log()[mark:]
+        grown_mb = vm_kib(sess.node.pid, 'VmHWM') / 1024 - peak_before_mb
+        assert grown_mb < 500.0, f'the peak grew by {grown_mb:.0f} MB before the refusal'

@@ -38,7 +38,7 @@ from .planner import Planner
 from .result import PlanResult, STATUS_SUCCESS
 
 __all__ = ['PreparedMap', 'RequestOutcome', 'prepare_map', 'plan_request', 'bounds_text',
-           'metres_text',
+           'metres_text', 'check_map_size',
            'free_cell_count', 'SAME_POINT_M', 'SAME_CELL_REASON']
 
 #: Start and goal closer than this are the same point [m].
@@ -164,6 +164,29 @@ def _check_memory(grid: GridMap, free_cells: int, config: PlannerConfig | None,
                    f'{grid.height} map, over max_planning_memory_mb = {budget_mb:g} MiB '
                    '(downsample_factor lowers it)')
     raise MemoryBudgetError(message, estimate_mb=estimate, budget_mb=budget_mb)
+
+
+def check_map_size(height: int, width: int, *, max_planning_memory_mb: float,
+                   config: PlannerConfig | None = None) -> None:
+    """
+    Refuse a map by its size alone, before it is converted (no array is built here).
+
+    The part of a plan's memory estimate that the cells decide, with no free
+    cell: a lower bound of what :func:`prepare_map` checks.
+
+    Raises
+    ------
+    MemoryBudgetError
+        When even that exceeds ``max_planning_memory_mb``.
+
+    """
+    estimate = estimate_plan_memory_mb(int(height), int(width), 0, config)
+    if estimate > max_planning_memory_mb:
+        raise MemoryBudgetError(
+            f'planning on this {width} x {height} map needs at least {estimate:.0f} MiB per '
+            f'plan for its cells alone, over max_planning_memory_mb = '
+            f'{max_planning_memory_mb:g} MiB', estimate_mb=estimate,
+            budget_mb=max_planning_memory_mb)
 
 
 def prepare_map(raw: GridMap, *, robot_radius_m: float, inflation_radius_m: float = 0.0,

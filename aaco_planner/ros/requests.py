@@ -26,6 +26,7 @@ from aaco_planner.core.errors import PathTooLongError
 from aaco_planner.core.errors import PlanningCancelledError
 from aaco_planner.core.errors import PlanningError
 from aaco_planner.core.grid import GridMap
+from aaco_planner.core.request import check_map_size
 from aaco_planner.core.request import plan_request
 from aaco_planner.core.request import prepare_map
 from aaco_planner.core.request import PreparedMap
@@ -110,6 +111,11 @@ class PlanningPart:
         if not msg.header.frame_id:
             raise InvalidMapError('header.frame_id is empty: publish the map in a named frame '
                                   "(e.g. 'map'); requests are checked against it")
+        # Refused by its size before the conversion allocates anything (an all-free
+        # 8000 x 8000 map would take gigabytes to convert first).
+        check_map_size(msg.info.height, msg.info.width,
+                       max_planning_memory_mb=settings.max_planning_memory_mb,
+                       config=settings.config)
         original = grid_from_occupancy_grid(
             msg, occupied_threshold=settings.occupied_threshold,
             allow_unknown=settings.allow_unknown, max_cells=settings.max_map_cells)
