@@ -455,3 +455,19 @@ def test_a_huge_map_is_refused_before_it_is_converted(tmp_path):
         assert sess.node.wait_for_log('refused map', 120.0, after=mark), sess.node.log()[mark:]
         grown_mb = vm_kib(sess.node.pid, 'VmHWM') / 1024 - peak_before_mb
         assert grown_mb < 500.0, f'the peak grew by {grown_mb:.0f} MB before the refusal'
+
+
+@pytest.mark.ros
+def test_a_second_node_with_the_same_name_is_warned_about(tmp_path):
+    pytest.importorskip('rclpy')
+    from reliability_ros import PlannerProcess
+    from reliability_ros import Session
+
+    with Session(tmp_path / 'first.log', {'algorithm': 'astar'}) as sess:
+        second = PlannerProcess(tmp_path / 'second.log', sess.domain_id, {'algorithm': 'astar'})
+        try:
+            second.wait_ready(60.0)
+            assert sess.node.wait_for_log('2 nodes named /aaco_planner are running', 10.0), \
+                sess.node.log()
+        finally:
+            second.stop()

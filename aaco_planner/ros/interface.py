@@ -135,8 +135,10 @@ REPLY_SPACING_S = 0.01
 #: Least time between two make_plan answers per client of the service (or waiting call) [s]:
 #: every client's reply reader takes every answer (Fast DDS), so with 20 clients the answers
 #: leave 0.1 s apart, 10 of them (a default reader's depth) in 1 s: time for a client starved
-#: of CPU by the 20 others and the planning workers to take its own.
+#: of CPU by the others and the planning workers to take its own (50 ms lost 1 of 200).
 REPLY_SPACING_PER_CALL_S = 0.005
+#: The most the per-client spacing reaches [s]: 20 refusals still leave within 2 s.
+MAX_REPLY_SPACING_S = 0.1
 #: Depth of the goal_pose subscription (each goal is taken at once; the newest supersedes).
 GOAL_DEPTH = 100
 #: On SIGINT/SIGTERM: how long running plans get to stop before their callers are answered

@@ -60,6 +60,7 @@ from aaco_planner.ros.interface import GOAL_DEPTH
 from aaco_planner.ros.interface import InvalidRequestError
 from aaco_planner.ros.interface import MapSettingsNotAppliedError
 from aaco_planner.ros.interface import MemoryBudgetError
+from aaco_planner.ros.interface import MAX_REPLY_SPACING_S
 from aaco_planner.ros.interface import NoMapError
 from aaco_planner.ros.interface import NoStartError
 from aaco_planner.ros.interface import OVERRUN_GRACE_S
@@ -135,6 +136,8 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
         self._start_pose: PoseStamped | None = None
         self._rebuild_timer = None
         self._last_summary = 'none yet'
+        #: How many nodes of this fully qualified name the graph showed at the last look.
+        self._same_name_nodes = 1
         # Set just before the node is destroyed: nothing is logged or published after it.
         self._quiet = threading.Event()
         self._settings: PlannerSettings = self._declare_parameters()
@@ -149,7 +152,7 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
             max_queued=int(values['max_queued_plans']), budget_s=self._current_budget_s,
             grace_s=OVERRUN_GRACE_S, reply_spacing_s=REPLY_SPACING_S,
             reply_spacing_per_call_s=REPLY_SPACING_PER_CALL_S,
-            reply_readers=self._make_plan_clients,
+            reply_readers=self._make_plan_clients, max_reply_spacing_s=MAX_REPLY_SPACING_S,
             after_plan=allocator.release_memory)
         self.context.on_shutdown(self.cancel_all)
         self._create_interfaces()
@@ -399,10 +402,25 @@ class AacoPlannerNode(ParameterPart, PlanningPart, Node):
             plan_level(outcome.code, outcome.ok), outcome.reason,
             self.get_fully_qualified_name(), values, self.get_clock().now().to_msg()))
 
+    def _check_same_name(self) -> None:
+        """Warn when other nodes with this fully qualified name appear (each serves requests)."""
+        try:
+            me = (self.get_name(), self.get_namespace())
+            count = sum(1 for entry in self.get_node_names_and_namespaces() if entry == me)
+        except Exception:  # noqa: B902 - a graph query must not stop the status
+            return
+        if count > 1 and count != self._same_name_nodes:
+            self.get_logger().warning(
+                f'{count} nodes named {self.get_fully_qualified_name()} are running: each '
+                'takes every goal_pose, make_plan call and parameter set of that name; '
+                'rename or stop the others')
+        self._same_name_nodes = count
+
     def _publish_status(self) -> None:
         """Publish the planner's state on /diagnostics (1 Hz, like diagnostic_updater)."""
         if self._quiet.is_set():
             return
+        self._check_same_name()
         state = self._scheduler.state()
         level, message = planner_status(state, self._map_state is not None)
         self._diagnostics_pub.publish(diagnostic_array(

@@ -140,6 +140,9 @@ class Scheduler:
         Returns how many clients read the answers (e.g. the service's
         clients); the callers are counted as the larger of it and the open
         calls.
+    max_reply_spacing_s : float, optional
+        The per-caller spacing is capped here [s] (a refusal must still leave
+        soon); ``reply_spacing_s`` is not.
     after_plan : callable, optional
         Called on the worker after each plan is answered (e.g. give memory
         back to the system).
@@ -157,6 +160,7 @@ class Scheduler:
                  budget_s: Callable[[], float] = lambda: 0.0, grace_s: float = 0.3,
                  reply_spacing_s: float = 0.0, reply_spacing_per_call_s: float = 0.0,
                  reply_readers: Callable[[], int] | None = None,
+                 max_reply_spacing_s: float = 0.05,
                  after_plan: Callable[[], None] | None = None,
                  clock: Callable[[], float] = time.perf_counter,
                  sleep: Callable[[float], None] = time.sleep) -> None:
@@ -170,6 +174,7 @@ class Scheduler:
         self.grace_s, self.reply_spacing_s = grace_s, reply_spacing_s
         self.reply_spacing_per_call_s = reply_spacing_per_call_s
         self._reply_readers = reply_readers
+        self.max_reply_spacing_s = max_reply_spacing_s
         self._clock, self._sleep = clock, sleep
         self._queue: list[Request] = []
         self._running: set[Request] = set()
@@ -306,7 +311,8 @@ class Scheduler:
                 callers = max(callers, int(self._reply_readers()))
             except Exception:  # noqa: B902 - pacing must not fail an answer
                 _log.exception('counting the reply readers failed')
-        return max(self.reply_spacing_s, self.reply_spacing_per_call_s * callers)
+        return max(self.reply_spacing_s,
+                   min(self.max_reply_spacing_s, self.reply_spacing_per_call_s * callers))
 
     def _pace_reply(self) -> None:
         # Every client's response reader receives every response and drops the others'
