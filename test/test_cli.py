@@ -407,7 +407,7 @@ def test_outside_the_map_shows_the_point_as_given_and_the_extent(small_yaml, cap
     code, out, err = run_json([small_yaml, '--world', '--start', 1e12, 0.0,
                                '--goal', 2.3, -0.6], capsys)
     assert code == 2 and out['code'] == 'start_outside_map'
-    assert '(1000000000000.000, 0.000) m' in err
+    assert '(1e+12, 0.000) m' in err  # issue 20: 7 digits at most for a huge coordinate
     assert 'x -1.000..4.000 m, y -2.000..2.000 m' in err
     assert 'col' not in err
     code, out, err = run_json([small_yaml, '--start', 0, 0, '--goal', 40, -3], capsys)

@@ -84,7 +84,7 @@ def test_prepare_map_refuses_a_map_too_large_for_its_cells_before_inflating(monk
     exc = info.value
     assert exc.code == 'memory_budget'
     assert exc.estimate_mb == pytest.approx(estimate) and exc.budget_mb == estimate * 0.99
-    assert f'needs at least {estimate:.0f} MiB per plan' in str(exc)
+    assert f'needs an estimated {estimate:.0f} MiB per plan for its cells alone' in str(exc)
     assert '60 x 60 map' in str(exc) and 'max_planning_memory_mb' in str(exc)
 
 

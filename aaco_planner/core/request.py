@@ -152,8 +152,8 @@ def _check_memory(grid: GridMap, free_cells: int, config: PlannerConfig | None,
     if estimate <= budget_mb:
         return
     if what == 'cells':
-        message = (f'planning on this {grid.width} x {grid.height} map needs at least '
-                   f'{estimate:.0f} MiB per plan for its cells alone, over '
+        message = (f'planning on this {grid.width} x {grid.height} map needs an estimated '
+                   f'{estimate:.0f} MiB per plan for its cells alone (at least), over '
                    f'max_planning_memory_mb = {budget_mb:g} MiB')
     elif what == 'map':
         message = (f'planning on this {grid.width} x {grid.height} map needs an estimated '
@@ -183,8 +183,8 @@ def check_map_size(height: int, width: int, *, max_planning_memory_mb: float,
     estimate = estimate_plan_memory_mb(int(height), int(width), 0, config)
     if estimate > max_planning_memory_mb:
         raise MemoryBudgetError(
-            f'planning on this {width} x {height} map needs at least {estimate:.0f} MiB per '
-            f'plan for its cells alone, over max_planning_memory_mb = '
+            f'planning on this {width} x {height} map needs an estimated {estimate:.0f} MiB '
+            f'per plan for its cells alone (at least), over max_planning_memory_mb = '
             f'{max_planning_memory_mb:g} MiB', estimate_mb=estimate,
             budget_mb=max_planning_memory_mb)
 

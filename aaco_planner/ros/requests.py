@@ -113,9 +113,13 @@ class PlanningPart:
                                   "(e.g. 'map'); requests are checked against it")
         # Refused by its size before the conversion allocates anything (an all-free
         # 8000 x 8000 map would take gigabytes to convert first).
-        check_map_size(msg.info.height, msg.info.width,
-                       max_planning_memory_mb=settings.max_planning_memory_mb,
-                       config=settings.config)
+        # (A header that does not match its data or exceeds max_map_cells is the conversion's
+        # refusal, with its own reason.)
+        cells = int(msg.info.width) * int(msg.info.height)
+        if cells == len(msg.data) and cells <= settings.max_map_cells:
+            check_map_size(msg.info.height, msg.info.width,
+                           max_planning_memory_mb=settings.max_planning_memory_mb,
+                           config=settings.config)
         original = grid_from_occupancy_grid(
             msg, occupied_threshold=settings.occupied_threshold,
             allow_unknown=settings.allow_unknown, max_cells=settings.max_map_cells)
