@@ -47,7 +47,8 @@ from .colony import (ColonyOutcome, make_region, make_region_from_field, padded_
                      run_colony)
 from .config import PlannerConfig, PRESETS
 from .errors import (cell_text, GoalOccupiedError, GoalOutsideMapError, InvalidMapError,
-                     NoPathError, PlanningError, StartOccupiedError, StartOutsideMapError)
+                     NoAntArrivedError, NoPathError, PlanningError,
+                     StartOccupiedError, StartOutsideMapError)
 from .field import cost_to_go, descend
 from .grid import GridMap
 from .heuristics import HEURISTIC_REGISTRY
@@ -730,7 +731,7 @@ class Planner:
         if outcome is not None and outcome.warm_started:
             notes.append('colony warm-started from the cached pheromone')
         if not candidates:
-            raise NoPathError(
+            raise NoAntArrivedError(
                 f'no ant reached the goal cell {cell_text(ends.goal, self.grid)} from '
                 f'{cell_text(ends.start, self.grid)}: {outcome.stop_reason}',
                 start_cell=ends.start, goal_cell=ends.goal)

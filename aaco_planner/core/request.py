@@ -5,9 +5,10 @@ One planning request in world coordinates, the same for every front end.
 one answer from either:
 
 1. :func:`prepare_map`, once per map and map settings: the memory estimate
-   of the map (refused up front, before the large arrays), the cost layer
-   and the inflation (:func:`.inflation.planning_grid`) and the
-   :class:`~.planner.Planner` that keeps the map's replan cache;
+   of the map (its size checked before the large arrays, its inflated grid's
+   free cells after the inflation), the cost layer and the inflation
+   (:func:`.inflation.planning_grid`) and the :class:`~.planner.Planner` that
+   keeps the map's replan cache;
 2. :func:`plan_request`, once per request: the checks of the two world
    points, the same-cell answer, the memory estimate of the plan, the plan
    and its ends at the exact points (:func:`.endpoints.path_with_exact_ends`)
@@ -43,13 +44,26 @@ from .tours import (BadStopError, DEFAULT_FIELD_MEMORY_MB, DEFAULT_MAX_STOPS, pl
                     TooManyStopsError, TourResult)
 
 __all__ = ['PreparedMap', 'RequestOutcome', 'TourOutcome', 'prepare_map', 'plan_request',
-           'plan_tour_request', 'bounds_text', 'free_cell_count', 'SAME_POINT_M',
-           'SAME_CELL_REASON']
+           'plan_tour_request', 'bounds_text', 'metres_text', 'check_map_size',
+           'free_cell_count', 'SAME_POINT_M', 'SAME_CELL_REASON']
 
 #: Start and goal closer than this are the same point [m].
 SAME_POINT_M = 1e-6
 #: The reason of the straight answer between two points of one free cell.
 SAME_CELL_REASON = 'start and goal lie in the same free cell'
+
+
+def metres_text(value_m: float) -> str:
+    """
+    Return a coordinate as a message prints it: three decimals, or 7 digits when huge.
+
+    Examples
+    --------
+    >>> metres_text(2.5), metres_text(-1e300), metres_text(123456789.0)
+    ('2.500', '-1e+300', '1.234568e+08')
+
+    """
+    return f'{value_m:.3f}' if abs(value_m) < 1e6 else f'{value_m:.7g}'
 
 
 def bounds_text(grid: GridMap) -> str:
@@ -64,7 +78,8 @@ def bounds_text(grid: GridMap) -> str:
     """
     x_max = grid.origin_x_m + grid.width * grid.resolution_m
     y_max = grid.origin_y_m + grid.height * grid.resolution_m
-    return f'x {grid.origin_x_m:.3f}..{x_max:.3f} m, y {grid.origin_y_m:.3f}..{y_max:.3f} m'
+    return (f'x {metres_text(grid.origin_x_m)}..{metres_text(x_max)} m, '
+            f'y {metres_text(grid.origin_y_m)}..{metres_text(y_max)} m')
 
 
 def free_cell_count(grid: GridMap) -> int:
@@ -133,19 +148,51 @@ class RequestOutcome(NamedTuple):
 
 def _check_memory(grid: GridMap, free_cells: int, config: PlannerConfig | None,
                   budget_mb: float, what: str) -> None:
-    """Raise MemoryBudgetError when a plan on ``grid`` would need more than ``budget_mb``."""
+    """
+    Raise MemoryBudgetError when a plan on ``grid`` would need more than ``budget_mb``.
+
+    ``what`` is ``'map'`` (the planning grid of a map), ``'cells'`` (its
+    cells alone, before inflation: a lower bound) or ``'request'``.
+    """
     estimate = estimate_plan_memory_mb(grid.height, grid.width, free_cells, config)
     if estimate <= budget_mb:
         return
-    if what == 'map':
+    if what == 'cells':
         message = (f'planning on this {grid.width} x {grid.height} map needs an estimated '
-                   f'{estimate:.0f} MiB per plan, over max_planning_memory_mb = '
-                   f'{budget_mb:g} MiB')
+                   f'{estimate:.0f} MiB per plan for its cells alone (at least), over '
+                   f'max_planning_memory_mb = {budget_mb:g} MiB')
+    elif what == 'map':
+        message = (f'planning on this {grid.width} x {grid.height} map needs an estimated '
+                   f'{estimate:.0f} MiB per plan ({free_cells} free cells after inflation), '
+                   f'over max_planning_memory_mb = {budget_mb:g} MiB')
     else:
         message = (f'this plan needs an estimated {estimate:.0f} MiB on the {grid.width} x '
                    f'{grid.height} map, over max_planning_memory_mb = {budget_mb:g} MiB '
                    '(downsample_factor lowers it)')
     raise MemoryBudgetError(message, estimate_mb=estimate, budget_mb=budget_mb)
+
+
+def check_map_size(height: int, width: int, *, max_planning_memory_mb: float,
+                   config: PlannerConfig | None = None) -> None:
+    """
+    Refuse a map by its size alone, before it is converted (no array is built here).
+
+    The part of a plan's memory estimate that the cells decide, with no free
+    cell: a lower bound of what :func:`prepare_map` checks.
+
+    Raises
+    ------
+    MemoryBudgetError
+        When even that exceeds ``max_planning_memory_mb``.
+
+    """
+    estimate = estimate_plan_memory_mb(int(height), int(width), 0, config)
+    if estimate > max_planning_memory_mb:
+        raise MemoryBudgetError(
+            f'planning on this {width} x {height} map needs an estimated {estimate:.0f} MiB '
+            f'per plan for its cells alone (at least), over max_planning_memory_mb = '
+            f'{max_planning_memory_mb:g} MiB', estimate_mb=estimate,
+            budget_mb=max_planning_memory_mb)
 
 
 def prepare_map(raw: GridMap, *, robot_radius_m: float, inflation_radius_m: float = 0.0,
@@ -180,17 +227,21 @@ def prepare_map(raw: GridMap, *, robot_radius_m: float, inflation_radius_m: floa
     ------
     MemoryBudgetError
         When a plan on this map would need more than ``max_planning_memory_mb``
-        (the estimate is in the message and in ``exc.estimate_mb``), checked
-        before the cost layer and the inflation are built; inflation only
-        blocks cells, so the free cells of ``raw`` bound the estimate.
+        (the estimate is in the message and in ``exc.estimate_mb``).  The
+        part of the estimate that the map's size alone decides is checked
+        before the cost layer and the inflation are built (no large array for
+        a map refused by its size); the whole estimate is taken from the free
+        cells of the inflated grid, the grid the plans run on.
     InvalidConfigError
         If a radius or the scaling factor is negative or not finite.
 
     """
-    _check_memory(raw, free_cell_count(raw), config, max_planning_memory_mb, 'map')
+    _check_memory(raw, 0, config, max_planning_memory_mb, 'cells')
     grid = planning_grid(raw, robot_radius_m, inflation_radius_m, cost_scaling_factor)
+    free_cells = free_cell_count(grid)
+    _check_memory(grid, free_cells, config, max_planning_memory_mb, 'map')
     return PreparedMap(raw=raw, grid=grid, planner=Planner(grid, replan_cache_mb, raw_grid=raw),
-                       free_cells=free_cell_count(grid), robot_radius_m=float(robot_radius_m),
+                       free_cells=free_cells, robot_radius_m=float(robot_radius_m),
                        inflation_radius_m=float(inflation_radius_m),
                        cost_scaling_factor=float(cost_scaling_factor))
 
@@ -266,10 +317,12 @@ def plan_request(prepared: PreparedMap, start_xy: Sequence[float], goal_xy: Sequ
     start_cell = grid.world_to_cell(*start)
     goal_cell = grid.world_to_cell(*goal)
     if not grid.contains(*start_cell):
-        raise StartOutsideMapError(f'start ({start[0]:.3f}, {start[1]:.3f}) m is outside the '
+        raise StartOutsideMapError(f'start ({metres_text(start[0])}, {metres_text(start[1])}) m '
+                                   'is outside the '
                                    f'map ({prepared.bounds_text()})', point_xy_m=start)
     if not grid.contains(*goal_cell):
-        raise GoalOutsideMapError(f'goal ({goal[0]:.3f}, {goal[1]:.3f}) m is outside the '
+        raise GoalOutsideMapError(f'goal ({metres_text(goal[0])}, {metres_text(goal[1])}) m '
+                                  'is outside the '
                                   f'map ({prepared.bounds_text()})', point_xy_m=goal)
     if math.dist(start, goal) <= SAME_POINT_M:
         raise StartEqualsGoalError(f'start and goal are the same point ({goal[0]:.3f}, '

@@ -9,7 +9,10 @@ Interface (names are the defaults of the read-only topic parameters):
   is refused with a logged reason and the previous one stays in use.  Refused:
   an empty ``header.frame_id``; a resolution outside 0.1 mm .. 1 km or corners
   beyond 10 000 km; more than ``max_map_cells``; a map whose planning memory
-  estimate (:mod:`aaco_planner.core.budget`) exceeds ``max_planning_memory_mb``.
+  estimate (:mod:`aaco_planner.core.budget`, from the inflated grid's free cells) exceeds
+  ``max_planning_memory_mb``.  A change of a map parameter re-inflates the map
+  in use; when it cannot be applied, plans are refused with
+  ``map_settings_not_applied`` (never planned on the old grid).
 * ``inflated_map`` (``nav_msgs/OccupancyGrid``, transient local): the grid the
   planner plans on (100 blocked, 0 free).
 * ``initialpose`` and the optional ``pose_topic``
@@ -28,7 +31,8 @@ Interface (names are the defaults of the read-only topic parameters):
   Service requests are never superseded.
 * ``plan`` (``nav_msgs/Path``, reliable, transient local, depth 1).
 * ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``): after every answer a
-  status ``aaco_planner: plan`` (level OK, WARN for a timeout or a refused
+  status ``aaco_planner: plan`` (``robot1/aaco_planner: plan`` in namespace
+  ``/robot1``: the node's fully qualified name) (level OK, WARN for a timeout or a refused
   request, ERROR only for an internal error) with status, reason, planning
   time, length, iterations, dead ants; and at 1 Hz a status
   ``aaco_planner: planner`` with queue_length, busy_workers, workers,
@@ -92,14 +96,33 @@ from aaco_planner.core.errors import PathTooLongError
 from aaco_planner.core.errors import PlanningError
 from aaco_planner.core.errors import StartEqualsGoalError
 
-__all__ = ['CODES', 'DIAGNOSTIC_NAME', 'STATUS_DIAGNOSTIC_NAME', 'ParameterError', 'NoMapError',
-           'NoStartError', 'WrongFrameError', 'StartEqualsGoalError', 'InvalidRequestError',
-           'MemoryBudgetError', 'PathTooLongError']
+__all__ = ['CODES', 'DIAGNOSTIC_NAME', 'STATUS_DIAGNOSTIC_NAME', 'diagnostic_name',
+           'ParameterError', 'NoMapError',
+           'NoStartError', 'WrongFrameError', 'MapSettingsNotAppliedError', 'StartEqualsGoalError',
+           'InvalidRequestError', 'MemoryBudgetError', 'PathTooLongError']
 
-#: ``DiagnosticStatus.name`` of the per-plan diagnostics.
+#: ``DiagnosticStatus.name`` of the per-plan diagnostics (of a node ``/aaco_planner``; see
+#: :func:`diagnostic_name`).
 DIAGNOSTIC_NAME = 'aaco_planner: plan'
-#: ``DiagnosticStatus.name`` of the planner's state, published at 1 Hz.
+#: ``DiagnosticStatus.name`` of the planner's state, published at 1 Hz (likewise).
 STATUS_DIAGNOSTIC_NAME = 'aaco_planner: planner'
+
+
+def diagnostic_name(fully_qualified_name: str, status: str) -> str:
+    """
+    Return the name of a ``/diagnostics`` status of the node: ``<namespace/node>: <status>``.
+
+    Examples
+    --------
+    >>> diagnostic_name('/aaco_planner', 'plan') == DIAGNOSTIC_NAME
+    True
+    >>> diagnostic_name('/robot1/aaco_planner', 'planner')
+    'robot1/aaco_planner: planner'
+
+    """
+    return f'{fully_qualified_name.lstrip("/")}: {status}'
+
+
 #: How often the planner's state goes out on /diagnostics [s].
 STATUS_PERIOD_S = 1.0
 #: Depth of the make_plan service queue: deeper than any burst the queue refuses.
@@ -109,6 +132,13 @@ OVERRUN_GRACE_S = 0.3
 #: Least time between two make_plan answers [s] (see the scheduler's reply pacing): at most
 #: 100 answers per second, far above what the planner serves.
 REPLY_SPACING_S = 0.01
+#: Least time between two make_plan answers per client of the service (or waiting call) [s]:
+#: every client's reply reader takes every answer (Fast DDS), so with 20 clients the answers
+#: leave 0.1 s apart, 10 of them (a default reader's depth) in 1 s: time for a client starved
+#: of CPU by the others and the planning workers to take its own (50 ms lost 1 of 200).
+REPLY_SPACING_PER_CALL_S = 0.005
+#: The most the per-client spacing reaches [s]: 20 refusals still leave within 2 s.
+MAX_REPLY_SPACING_S = 0.1
 #: Depth of the goal_pose subscription (each goal is taken at once; the newest supersedes).
 GOAL_DEPTH = 100
 #: On SIGINT/SIGTERM: how long running plans get to stop before their callers are answered
@@ -127,6 +157,10 @@ CODES = {
     'cancelled': 'the node is shutting down (SIGINT/SIGTERM)',
     'memory_budget': 'the plan would need more than max_planning_memory_mb (estimate given)',
     'path_too_long': 'the path has more waypoints than max_path_poses',
+    'map_settings_not_applied': 'the map cannot be prepared with the current map parameters '
+                                '(robot_radius, inflation_radius, cost_scaling_factor, '
+                                'occupied_threshold, allow_unknown): the reason says why (e.g. '
+                                'the memory budget); no plan runs on a grid of other settings',
     'no_map': 'no valid map received yet',
     'no_start': 'no start given and none received on the start-pose topics',
     'wrong_frame': 'a pose is not in the map frame (no TF)',
@@ -142,6 +176,8 @@ CODES = {
     'stop_outside_map': 'a tour stop lies outside the map (every bad stop is named)',
     'stop_occupied': 'a tour stop is blocked and no free cell lies within the goal tolerance',
     'stop_unreachable': 'a tour stop is not connected to the start on the inflated map',
+    'no_ant_arrived': 'algorithm aco only: no ant of the colony reached the goal; the goal may '
+                      'still be reachable (more ants or iterations, or aaco)',
     'invalid_config': 'the parameters of the request break a rule (should not happen: the '
                       'node validates every set)',
     'internal_error': 'a bug: logged with its traceback (diagnostics level ERROR)',
@@ -156,6 +192,12 @@ class NoMapError(PlanningError):
     """No valid map has been received yet."""
 
     code = 'no_map'
+
+
+class MapSettingsNotAppliedError(PlanningError):
+    """The map cannot be prepared with the map parameters in force (never a fallback grid)."""
+
+    code = 'map_settings_not_applied'
 
 
 class NoStartError(PlanningError):

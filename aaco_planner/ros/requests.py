@@ -1,7 +1,7 @@
 """
 The node's planning part: a received map made ready, one request checked and planned.
 
-:class:`PlanningPart` is a base of :class:`~aaco_planner.ros.planner_node.AacoPlannerNode`
+:class:`PlanningPart` is a base of :class:`~aaco_planner.ros.node.AacoPlannerNode`
 (it uses the node's map subscription, start pose, publishers, clock and
 logger); it holds the two steps the core's request path replaces: preparing a
 map (:meth:`PlanningPart._build_map_state`) and planning one request on it
@@ -26,6 +26,7 @@ from aaco_planner.core.errors import PathTooLongError
 from aaco_planner.core.errors import PlanningCancelledError
 from aaco_planner.core.errors import PlanningError
 from aaco_planner.core.grid import GridMap
+from aaco_planner.core.request import check_map_size
 from aaco_planner.core.request import plan_request
 from aaco_planner.core.request import prepare_map
 from aaco_planner.core.request import PreparedMap
@@ -56,6 +57,8 @@ class PlanOutcome(NamedTuple):
     result: PlanResult | None
     time_s: float
     length_m: float
+    #: The map settings of the grid the path was planned on (``MapState.key``; None without).
+    map_key: tuple | None = None
 
     @property
     def ok(self) -> bool:
@@ -108,6 +111,15 @@ class PlanningPart:
         if not msg.header.frame_id:
             raise InvalidMapError('header.frame_id is empty: publish the map in a named frame '
                                   "(e.g. 'map'); requests are checked against it")
+        # Refused by its size before the conversion allocates anything (an all-free
+        # 8000 x 8000 map would take gigabytes to convert first).
+        # (A header that does not match its data or exceeds max_map_cells is the conversion's
+        # refusal, with its own reason.)
+        cells = int(msg.info.width) * int(msg.info.height)
+        if cells == len(msg.data) and cells <= settings.max_map_cells:
+            check_map_size(msg.info.height, msg.info.width,
+                           max_planning_memory_mb=settings.max_planning_memory_mb,
+                           config=settings.config)
         original = grid_from_occupancy_grid(
             msg, occupied_threshold=settings.occupied_threshold,
             allow_unknown=settings.allow_unknown, max_cells=settings.max_map_cells)
@@ -231,7 +243,7 @@ class PlanningPart:
             except ValueError as exc:
                 self.get_logger().warning(f'cannot publish the pheromone: {exc}')
         return PlanOutcome(path, answer.code, reason, result, time.perf_counter() - started,
-                           answer.length_m)
+                           answer.length_m, state.key)
 
 
 def _check_orientation(pose: PoseStamped, what: str) -> bool:

@@ -48,7 +48,7 @@ from aaco_planner.ros.diagnostics import diagnostic_array
 from aaco_planner.ros.diagnostics import plan_level
 from aaco_planner.ros.diagnostics import plan_summary
 from aaco_planner.ros.diagnostics import plan_values
-from aaco_planner.ros.interface import DIAGNOSTIC_NAME
+from aaco_planner.ros.interface import diagnostic_name
 from aaco_planner.ros.interface import GOAL_DEPTH
 from aaco_planner.ros.interface import NoMapError
 from aaco_planner.ros.interface import NoStartError
@@ -87,6 +87,8 @@ class TourOutcome(NamedTuple):
     time_fields_s: float = 0.0
     time_order_s: float = 0.0
     time_legs_s: float = 0.0
+    #: The map settings of the grid the tour was planned on (``MapState.key``; None without).
+    map_key: tuple | None = None
 
     @property
     def ok(self) -> bool:
@@ -188,14 +190,15 @@ class TourPart:
         return TourOutcome(path, answer.code, reason, None, time.perf_counter() - started,
                            answer.length_m, order_poses, tuple(answer.order),
                            tour.order_exact, tour.order_method, tour.time_fields_s,
-                           tour.time_order_s, tour.time_legs_s)
+                           tour.time_order_s, tour.time_legs_s, map_key=state.key)
 
     def _answer_tour(self, request: TourRequest, outcome, wait_s: float) -> None:
         """Report a tour's outcome, publish its Path and its stops in visiting order."""
         if not isinstance(outcome, TourOutcome):  # a refusal or failure: a plan's outcome
             order_poses = PoseArray()
             order_poses.header = outcome.path.header
-            outcome = TourOutcome(*outcome, order_poses=order_poses)
+            outcome = TourOutcome(*outcome[:6], order_poses=order_poses,
+                                  map_key=outcome.map_key)
         settings = request.snapshot or self._settings
         self._report_tour(outcome, settings, len(request.stops.poses), wait_s)
         if outcome.code != 'superseded':  # the newer goal's or tour's plan answers instead
@@ -220,7 +223,8 @@ class TourPart:
         values = plan_values(code=outcome.code, reason=outcome.reason, source=TOUR,
                              algorithm=settings.config.algorithm, time_s=outcome.time_s,
                              wait_s=wait_s, length_m=outcome.length_m,
-                             poses=len(outcome.path.poses), result=None)
+                             poses=len(outcome.path.poses), result=None,
+                             map_key=outcome.map_key)
         values.update({
             'stops': str(stops),
             'order': order,
@@ -231,5 +235,6 @@ class TourPart:
             'time_legs_s': f'{outcome.time_legs_s:.6f}',
         })
         self._diagnostics_pub.publish(diagnostic_array(
-            DIAGNOSTIC_NAME, plan_level(outcome.code, outcome.ok), outcome.reason,
+            diagnostic_name(self.get_fully_qualified_name(), 'plan'),
+            plan_level(outcome.code, outcome.ok), outcome.reason,
             self.get_fully_qualified_name(), values, self.get_clock().now().to_msg()))
