@@ -145,6 +145,8 @@ GOAL_DEPTH = 100
 #: anyway, and how long the answers get to leave [s] (the exit comes within 1 s).
 STOP_WAIT_S = 0.5
 ANSWER_WAIT_S = 0.3
+#: ... and at most this long when many paced answers are still to leave [s].
+MAX_ANSWER_WAIT_S = 1.0
 
 
 #: Every code a caller can see, with its meaning (the README copies this list).

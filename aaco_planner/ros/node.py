@@ -3,7 +3,7 @@ The ``aaco_planner`` node: map in, ``nav_msgs/Path`` out, tuned with ``ros2 para
 
 The program's entry is :mod:`aaco_planner.ros.planner_node` (light: it takes
 the signals before this module's imports and the kernels' warm-up run); it
-calls :func:`run` here.
+calls :func:`prepare` here and :func:`aaco_planner.ros.run.run_node`.
 
 The node converts, calls and publishes.  Its interface (topics, QoS, bounds,
 shutdown, parameter sets, the codes a caller sees) is described in
@@ -17,7 +17,6 @@ on ``plan`` and ``/diagnostics`` (:mod:`aaco_planner.ros.diagnostics`).
 from __future__ import annotations
 
 import os
-import sys
 import threading
 import time
 import traceback
@@ -29,19 +28,13 @@ from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from aaco_planner.core.errors import InvalidMapError
 from aaco_planner.core import jit
@@ -79,10 +72,6 @@ from aaco_planner.ros.requests import MapState
 from aaco_planner.ros.requests import PlanningPart
 from aaco_planner.ros.requests import PlanOutcome
 from aaco_planner.ros.requests import PlanRequest
-from aaco_planner.ros.run import close
-from aaco_planner.ros.run import drain
-from aaco_planner.ros.run import spin_until
-from aaco_planner.ros.run import startup_message
 from aaco_planner.ros.tours import TourPart
 from aaco_planner.ros.tours import TourRequest
 from aaco_planner.server import allocator
@@ -92,7 +81,7 @@ from aaco_planner.server.scheduler import Scheduler
 
 __all__ = ['AacoPlannerNode', 'ParameterError', 'NoMapError', 'NoStartError', 'WrongFrameError',
            'InvalidRequestError', 'MemoryBudgetError', 'PathTooLongError', 'PlanOutcome',
-           'DIAGNOSTIC_NAME', 'STATUS_DIAGNOSTIC_NAME', 'CODES', 'prepare', 'run']
+           'DIAGNOSTIC_NAME', 'STATUS_DIAGNOSTIC_NAME', 'CODES', 'prepare']
 
 
 def _qos(depth: int, transient_local: bool) -> QoSProfile:
@@ -449,48 +438,3 @@ def prepare() -> None:
     global _KERNELS_S
     allocator.tune()
     _KERNELS_S = jit.warm_up()
-
-
-def run(stop: threading.Event, args: list[str] | None = None) -> int:
-    """
-    Run the node until ``stop`` is set (SIGINT or SIGTERM); return the exit code.
-
-    0 after a clean shutdown (a second signal during it changes nothing), 1
-    when the start-up parameters are invalid.  The node handles the signals
-    itself (rclpy's handlers would shut the context down at once, before the
-    waiting callers get their answers): every queued and running request is
-    answered with an empty plan (code ``cancelled``), then the node exits,
-    within about a second.  The caller installs the handlers that set
-    ``stop`` (:func:`aaco_planner.ros.planner_node.main`).
-    """
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as exc:  # noqa: B902 - e.g. a missing --params-file
-        sys.stderr.write(f'aaco_planner: cannot initialise ROS: {exc}\n')
-        return 1
-    node = executor = None
-    try:
-        node = AacoPlannerNode(announce=False)
-        if stop.is_set():
-            return 0  # SIGINT/SIGTERM arrived while the node was starting: not ready
-        node.log_ready()
-        executor = MultiThreadedExecutor(num_threads=node.executor_threads())
-        executor.add_node(node)
-        spin_until(executor, stop)
-        if rclpy.ok():
-            drain(node, node.scheduler, executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # rclpy's RCLError (a RuntimeError; rclpy has no public name for it) from a wait on
-        # a context shut down under us is a clean stop; anything else is not.
-        if rclpy.ok():
-            raise
-    except (ParameterError, InvalidParameterValueException,
-            InvalidParameterTypeException) as exc:
-        rclpy.logging.get_logger('aaco_planner').error(
-            f'refusing to start, invalid parameter: {startup_message(exc)}')
-        return 1
-    finally:
-        close(node, executor)
-    return 0

@@ -79,7 +79,7 @@ def main(args: list[str] | None = None) -> int:
     0 after a clean shutdown, and at once (within about 0.1 s) for a signal
     during the start-up, the kernels' compile included (nothing is logged
     as ready then); 1 when the start-up parameters are invalid.  See
-    :func:`aaco_planner.ros.node.run` for the shutdown of a running node.
+    :func:`aaco_planner.ros.run.run_node` for the shutdown of a running node.
     """
     stop = _STOP
     if threading.current_thread() is threading.main_thread():
@@ -105,7 +105,8 @@ def main(args: list[str] | None = None) -> int:
         _exit_now()
     if 'error' in outcome:
         raise outcome['error']
-    return outcome['node'].run(stop, args)
+    from aaco_planner.ros.run import run_node
+    return run_node(stop, args)
 
 
 if __name__ == '__main__':
