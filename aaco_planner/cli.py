@@ -425,6 +425,22 @@ def _finite_or_none(value: float | None) -> float | None:
     return value if math.isfinite(value) else None
 
 
+def _map_json(args: argparse.Namespace, kind: str, grid: GridMap, planning: GridMap,
+              settings: PlannerSettings) -> dict[str, Any]:
+    """Return the JSON keys that say which map was planned on and how it was prepared."""
+    return {
+        'map': str(args.map),
+        'map_format': kind,
+        'map_width': grid.width,
+        'map_height': grid.height,
+        'resolution_m': grid.resolution_m,
+        'robot_radius_m': settings.robot_radius_m,
+        'inflation_radius_m': settings.inflation_radius_m,
+        'cost_scaling_factor': settings.cost_scaling_factor,
+        'cost_layer': planning.cost is not None,
+    }
+
+
 def _result_json(result: PlanResult, grid: GridMap, planning: GridMap,
                  args: argparse.Namespace, kind: str, settings: PlannerSettings,
                  startup_s: float = 0.0) -> dict[str, Any]:
@@ -477,15 +493,7 @@ def _result_json(result: PlanResult, grid: GridMap, planning: GridMap,
         'raw_path_cells': [_xy(cell) for cell in raw.tolist()],
         'best_length_per_iteration': [
             _finite_or_none(v) for v in np.asarray(result.best_length_per_iteration).tolist()],
-        'map': str(args.map),
-        'map_format': kind,
-        'map_width': grid.width,
-        'map_height': grid.height,
-        'resolution_m': grid.resolution_m,
-        'robot_radius_m': settings.robot_radius_m,
-        'inflation_radius_m': settings.inflation_radius_m,
-        'cost_scaling_factor': settings.cost_scaling_factor,
-        'cost_layer': planning.cost is not None,
+        **_map_json(args, kind, grid, planning, settings),
         **{key: _finite_or_none(value) for key, value in objective_values(result).items()},
     }
 
@@ -584,15 +592,7 @@ def _tour_json(outcome: TourOutcome, start_xy, stops_xy, end_xy, grid: GridMap,
         'seed': config.seed,
         'tour_exact_limit': config.tour_exact_limit,
         'max_tour_stops': settings.max_tour_stops,
-        'map': str(args.map),
-        'map_format': kind,
-        'map_width': grid.width,
-        'map_height': grid.height,
-        'resolution_m': grid.resolution_m,
-        'robot_radius_m': settings.robot_radius_m,
-        'inflation_radius_m': settings.inflation_radius_m,
-        'cost_scaling_factor': settings.cost_scaling_factor,
-        'cost_layer': planning.cost is not None,
+        **_map_json(args, kind, grid, planning, settings),
     }
 
 
