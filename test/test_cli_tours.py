@@ -2,45 +2,18 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from aaco_planner import cli
 from aaco_planner.core.endpoints import polyline_is_free
 from aaco_planner.core.request import prepare_map
 from aaco_planner.mapfiles import bundled_map_path, load_map_server_yaml
+# The small maps and the in-process runner of the CLI tests.
+from test_cli import GAP_MAP_ROWS, run, run_json, SPLIT_MAP_ROWS, write_movingai
 
-# 11 x 11 Moving AI map: a wall at x = 5 with a one-cell gap at y = 5.
-GAP_MAP_ROWS = ['.....@.....' if y != 5 else '...........' for y in range(11)]
-# 7 x 7 map split in two by a full wall at x = 3.
-SPLIT_MAP_ROWS = ['...@...'] * 7
 #: Seeded and without a time budget: the answer does not depend on the machine's load.
 FIXED = ['--robot-radius', 0, '--seed', 3, '--set', 'max_planning_time=0']
-
-
-def write_movingai(path: Path, rows: list[str]) -> Path:
-    """Write a Moving AI .map file."""
-    path.write_text(f'type octile\nheight {len(rows)}\nwidth {len(rows[0])}\nmap\n'
-                    + '\n'.join(rows) + '\n')
-    return path
-
-
-def run(argv, capsys):
-    """Run the CLI in-process; return (exit code, stdout, stderr)."""
-    code = cli.main([str(a) for a in argv])
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
-def run_json(argv, capsys):
-    """Run with --json and return (exit code, parsed stdout, stderr)."""
-    code, out, err = run(list(argv) + ['--json'], capsys)
-    lines = [line for line in out.splitlines() if line.strip()]
-    assert len(lines) == 1, out
-    return code, json.loads(lines[0]), err
 
 
 @pytest.fixture
